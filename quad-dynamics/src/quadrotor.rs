@@ -164,6 +164,22 @@ impl Flat {
     }
 }
 
+/// The rotation matrix of `q / |q|`.
+#[inline(always)]
+#[rustfmt::skip]
+fn rotation_of(q: &Quat) -> Mat3 {
+    let (w, x, y, z) = (q.w, q.i, q.j, q.k);
+    let s = 2.0 / (w * w + x * x + y * y + z * z);
+    let (xx, yy, zz) = (s * x * x, s * y * y, s * z * z);
+    let (xy, xz, yz) = (s * x * y, s * x * z, s * y * z);
+    let (wx, wy, wz) = (s * w * x, s * w * y, s * w * z);
+    Mat3::new(
+        1.0 - yy - zz, xy - wz, xz + wy,
+        xy + wz, 1.0 - xx - zz, yz - wx,
+        xz - wy, yz + wx, 1.0 - xx - yy,
+    )
+}
+
 /// A quadrotor: parameters, settings and the current state.
 ///
 /// The model is RotorPy's `Multirotor` with `cmd_motor_speeds` (Eq. numbers refer to no
@@ -287,8 +303,9 @@ impl Quadrotor {
     #[inline(always)]
     fn flat_derivative(&self, x: &Flat, cmd: &[Real; 4]) -> StateDerivative {
         let p = &self.params;
-        let q = x.q / x.q.norm();
-        let rot = UnitQuat::new_unchecked(q).to_rotation_matrix().into_inner();
+        // Rotation matrix of the (possibly not yet normalised) stage quaternion, without a
+        // square root: R = I + s [2 terms] with s = 2 / |q|^2.
+        let rot = rotation_of(&x.q);
         let mut force = Vec3::zeros();
         let mut moment = Vec3::zeros();
         let mut yaw = 0.0;
@@ -328,7 +345,11 @@ impl Quadrotor {
             force.z = fz;
         }
         moment.z += yaw;
-        let mut acc = rot * force / p.mass;
+        let mut acc = if self.config.aero {
+            rot * force
+        } else {
+            rot.column(2) * force.z
+        } / p.mass;
         acc.z -= p.gravity;
         // Euler's equations: I w_dot = M - w x (I w).
         let w_dot = self.inv_inertia * (moment - x.w.cross(&(self.inertia * x.w)));
