@@ -71,6 +71,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 }
 
 type Row = (f64, Vec3, f64, f64, f64);
+/// A named curve of a panel: label, value of a row, colour.
+type Series<'a> = (&'a str, Box<dyn Fn(&Row) -> f64>, RGBColor);
 
 fn plot(path: &std::path::Path, rows: &[Row]) -> Result<(), Box<dyn std::error::Error>> {
     let font = load_font();
@@ -78,13 +80,13 @@ fn plot(path: &std::path::Path, rows: &[Row]) -> Result<(), Box<dyn std::error::
     root.fill(&WHITE)?;
     let (top, bottom) = root.split_vertically(350);
     let t_end = rows.last().map_or(1.0, |r| r.0);
-    let series: [(&str, Box<dyn Fn(&Row) -> f64>, RGBColor); 3] = [
+    let series: [Series<'_>; 3] = [
         ("x [m]", Box::new(|r: &Row| r.1.x), RED),
         ("y [m]", Box::new(|r: &Row| r.1.y), BLUE),
         ("z [m]", Box::new(|r: &Row| r.1.z), GREEN),
     ];
     draw_panel(&top, "position", font, t_end, rows, &series)?;
-    let series: [(&str, Box<dyn Fn(&Row) -> f64>, RGBColor); 3] = [
+    let series: [Series<'_>; 3] = [
         ("roll [rad]", Box::new(|r: &Row| r.2), RED),
         ("pitch [rad]", Box::new(|r: &Row| r.3), BLUE),
         ("yaw [rad]", Box::new(|r: &Row| r.4), GREEN),
@@ -94,14 +96,13 @@ fn plot(path: &std::path::Path, rows: &[Row]) -> Result<(), Box<dyn std::error::
     Ok(())
 }
 
-#[allow(clippy::type_complexity)]
 fn draw_panel(
     area: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>,
     title: &str,
     font: bool,
     t_end: f64,
     rows: &[Row],
-    series: &[(&str, Box<dyn Fn(&Row) -> f64>, RGBColor)],
+    series: &[Series<'_>],
 ) -> Result<(), Box<dyn std::error::Error>> {
     let (mut lo, mut hi) = (f64::MAX, f64::MIN);
     for (_, f, _) in series {

@@ -1,5 +1,26 @@
-//! Will hold the reusable `Pid`, the `Controller` trait and the cascaded low-level controller
-//! (altitude, horizontal velocity, attitude, body rates, mixer) that tracks the paper's
-//! forward-speed and yaw-rate commands (Eq. 21) at 2 m altitude.
+#![doc = include_str!("../README.md")]
 //!
-//! This crate is a placeholder in the workspace: its issue fills it. Nothing is implemented yet.
+//! # Modules
+//!
+//! - [`pid`]: the reusable [`Pid`];
+//! - [`controller`]: the [`Controller`] trait and the [`Setpoint`];
+//! - [`estimate`]: the [`StateEstimate`] and the sensor-based [`SensorEstimator`];
+//! - [`cascaded`]: the [`CascadedController`] and its derived gains;
+//! - [`mixer`]: control allocation with saturation priorities;
+//! - [`response`]: step-response metrics.
+
+pub mod cascaded;
+pub mod controller;
+pub mod error;
+pub mod estimate;
+pub mod mixer;
+pub mod pid;
+pub mod response;
+
+pub use cascaded::{CascadeTrace, CascadedController, CascadedGains};
+pub use controller::{Controller, Setpoint};
+pub use error::{Error, Result};
+pub use estimate::{SensorEstimator, SensorEstimatorConfig, StateEstimate};
+pub use mixer::{Mixer, Wrench};
+pub use pid::{AntiWindup, Pid, PidGains};
+pub use response::StepMetrics;
