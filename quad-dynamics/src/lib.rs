@@ -7,7 +7,7 @@
 //! - [`dynamics`]: the [`Dynamics`] trait;
 //! - [`quadrotor`]: the rigid-body model and its integrator;
 //! - [`sensors`]: IMU and downward range sensor;
-//! - [`reference`]: replay of RotorPy trajectory files.
+//! - [`reference`](mod@reference): replay of RotorPy trajectory files.
 
 pub mod dynamics;
 pub mod error;

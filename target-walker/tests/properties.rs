@@ -249,7 +249,6 @@ fn toml_round_trip_and_schedule_speeds() {
 
 #[test]
 fn shapes_convert_to_parry() {
-    use parry3d_f64::query::PointQuery;
     let w = Walker::new(WalkerConfig::default()).unwrap();
     for p in &w.state().parts {
         let (pose, shape) = p.shape.to_parry();
