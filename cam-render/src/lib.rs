@@ -1,3 +1,39 @@
-//! Will hold the `Camera` trait, the pinhole model tilted 30 degrees down, the scene of primitives and the CPU rasteriser (wgpu behind a feature).
+#![doc = include_str!("../README.md")]
 //!
-//! This crate is a placeholder in the workspace: its issue fills it. Nothing is implemented yet.
+//! # Modules
+//!
+//! - [`camera`]: the pinhole model and its mount on the body;
+//! - [`scene`]: primitives, ground, sky and light;
+//! - [`frame`]: the rendered frame and PNG export;
+//! - [`cpu`]: the CPU ray caster;
+//! - [`texture`]: the mipmapped ground texture.
+
+pub mod camera;
+pub mod cpu;
+pub mod error;
+pub mod frame;
+pub mod scene;
+pub mod texture;
+
+pub use glam;
+
+pub use camera::{CameraConfig, CameraModel, CameraPose};
+pub use cpu::CpuRenderer;
+pub use error::{Error, Result};
+pub use frame::{BBox, Frame};
+pub use scene::{GroundTexture, Light, Primitive, Scene, Shape, Sky};
+
+/// A camera that renders a [`Scene`] into a reusable [`Frame`].
+pub trait Camera {
+    /// The camera model (intrinsics and mount).
+    fn model(&self) -> &CameraModel;
+
+    /// Renders `scene` from `pose` into `frame` (whose size must match the model's), filling
+    /// RGB, mask, depth and the target's statistics.
+    fn render(&mut self, scene: &Scene, pose: &CameraPose, frame: &mut Frame) -> Result<()>;
+
+    /// A frame of the right size.
+    fn new_frame(&self) -> Frame {
+        Frame::new(self.model().config.width, self.model().config.height)
+    }
+}
