@@ -35,6 +35,16 @@ fn bench(c: &mut Criterion) {
             })
         });
     }
+    let mut cam = CpuRenderer::new(CameraConfig::default(), GroundTexture::default()).unwrap();
+    let pose = cam.model().pose(behind, Quat::from_rotation_z(yaw));
+    let mut frame = cam.new_frame();
+    let empty = Scene::default();
+    g.bench_function("ground_and_sky_only", |b| {
+        b.iter(|| {
+            cam.render(black_box(&empty), black_box(&pose), &mut frame)
+                .unwrap()
+        })
+    });
     let mut props = scene.clone();
     for k in 0..4 {
         props.add_tree(2.0 + 3.0 * k as f32, 3.0, 3.0);

@@ -7,7 +7,10 @@ use crate::camera::{CameraConfig, CameraModel, CameraPose};
 use crate::error::{Error, Result};
 use crate::frame::Frame;
 use crate::scene::{GroundTexture, Primitive, Scene};
-use crate::texture::{Texture, floor_i32};
+use crate::texture::Texture;
+
+/// An inclusive pixel rectangle `(i0, i1, j0, j1)`.
+type Rect = (usize, usize, usize, usize);
 
 /// The default backend: deterministic, allocation-free per frame, one core.
 ///
@@ -87,7 +90,9 @@ impl CpuRenderer {
         self.shade_key = Some(key);
     }
 
-    fn render_internal(&self, scene: &Scene, pose: &CameraPose, buf: &mut Frame) {
+    /// Renders into `buf` at the internal resolution; returns the union of the target
+    /// primitives' screen rectangles (where the mask can be non-zero).
+    fn render_internal(&self, scene: &Scene, pose: &CameraPose, buf: &mut Frame) -> Option<Rect> {
         let (w, h) = (self.iw as usize, self.ih as usize);
         let r = pose.rotation;
         let (r0, r1, r2) = (r.x_axis, r.y_axis, r.z_axis);
@@ -115,37 +120,76 @@ impl CpuRenderer {
             };
             let tex = &self.shaded[level][..];
             let n = self.texture.size(level);
+            debug_assert!(tex.len() == n * n);
             let scale = n as f32 / self.texture.period;
-            let wrap = n as i32 - 1;
+            let wrap = n as u32 - 1;
+            let shift = n.trailing_zeros();
             let rgb = &mut buf.rgb[3 * j * w..3 * (j + 1) * w];
             let depth = &mut buf.depth[j * w..(j + 1) * w];
             buf.mask[j * w..(j + 1) * w].fill(0);
-            let cols = &self.col[..w];
-            for ((px, dep), &cx) in rgb.chunks_exact_mut(3).zip(depth.iter_mut()).zip(cols) {
-                let d = base + r0 * cx;
-                // Ground hit at depth t = -o.z / d.z (one division), sky otherwise.
-                let inv = 1.0 / d.z;
-                let t = -o.z * inv;
-                if t > 0.0 && t < far {
-                    let ti = floor_i32((o.x + t * d.x) * scale) & wrap;
-                    let tj = floor_i32((o.y + t * d.y) * scale) & wrap;
-                    let c = tex[(tj * n as i32 + ti) as usize];
-                    px.copy_from_slice(&c[..3]);
-                    *dep = t;
-                } else {
-                    let e = (d.z / d.length()).clamp(0.0, 1.0);
-                    let c = [0, 1, 2].map(|q| (sky_h[q] + (sky_z[q] - sky_h[q]) * e) as u8);
-                    px.copy_from_slice(&c);
-                    *dep = far;
+            // Chunks of 64 pixels: a branch-free pass computes every pixel's ground depth and
+            // texel index (it vectorises), then a second pass gathers and stores.
+            const CHUNK: usize = 64;
+            let ground_visible = o.z > 0.0;
+            let mut t_buf = [0.0f32; CHUNK];
+            let mut idx = [0u32; CHUNK];
+            for (c, cols) in self.col[..w].chunks(CHUNK).enumerate() {
+                for ((&cx, t_out), i_out) in cols.iter().zip(t_buf.iter_mut()).zip(idx.iter_mut()) {
+                    let dx = base.x + r0.x * cx;
+                    let dy = base.y + r0.y * cx;
+                    let dz = base.z + r0.z * cx;
+                    let t = -o.z / dz;
+                    let ti = wrapped_floor((o.x + t * dx) * scale) & wrap;
+                    let tj = wrapped_floor((o.y + t * dy) * scale) & wrap;
+                    *t_out = t;
+                    *i_out = (tj << shift) | ti;
+                }
+                let px0 = c * CHUNK;
+                let m = cols.len();
+                let rgb_c = &mut rgb[3 * px0..3 * (px0 + m)];
+                let dep_c = &mut depth[px0..px0 + m];
+                let all_ground = ground_visible && t_buf[..m].iter().all(|&t| t > 0.0 && t < far);
+                if all_ground {
+                    // The common case: a tight gather.
+                    dep_c.copy_from_slice(&t_buf[..m]);
+                    for (px, &i) in rgb_c.chunks_exact_mut(3).zip(&idx[..m]) {
+                        px.copy_from_slice(&tex[i as usize][..3]);
+                    }
+                    continue;
+                }
+                for (q, ((px, dep), &cx)) in rgb_c
+                    .chunks_exact_mut(3)
+                    .zip(dep_c.iter_mut())
+                    .zip(cols)
+                    .enumerate()
+                {
+                    let t = t_buf[q];
+                    if ground_visible && t > 0.0 && t < far {
+                        px.copy_from_slice(&tex[idx[q] as usize][..3]);
+                        *dep = t;
+                    } else {
+                        let d = base + r0 * cx;
+                        let e = (d.z / d.length()).clamp(0.0, 1.0);
+                        let sky = [0, 1, 2].map(|k| (sky_h[k] + (sky_z[k] - sky_h[k]) * e) as u8);
+                        px.copy_from_slice(&sky);
+                        *dep = far;
+                    }
                 }
             }
         }
         // Primitives, each over its projected bounding box.
         let (amb, dif) = (scene.light.ambient, scene.light.intensity);
+        let mut target_rect: Option<Rect> = None;
         for p in &scene.primitives {
             let Some((i0, i1, j0, j1)) = self.screen_rect(p, pose, f_int) else {
                 continue;
             };
+            if p.target {
+                target_rect = Some(match target_rect {
+                    None => (i0, i1, j0, j1),
+                    Some((a, b, c, d)) => (a.min(i0), b.max(i1), c.min(j0), d.max(j1)),
+                });
+            }
             let prepared = p.shape.prepare(o);
             for j in j0..=j1 {
                 let base = r1 * self.row[j] + r2;
@@ -163,36 +207,53 @@ impl CpuRenderer {
                 }
             }
         }
+        target_rect
     }
 
-    /// The inclusive pixel rectangle `(i0, i1, j0, j1)` that can show `p`, or `None`.
-    fn screen_rect(
-        &self,
-        p: &Primitive,
-        pose: &CameraPose,
-        f: f32,
-    ) -> Option<(usize, usize, usize, usize)> {
-        let (c, r) = p.shape.bounding_sphere();
-        let pc = pose.rotation.transpose() * (c - pose.position);
+    /// The inclusive pixel rectangle `(i0, i1, j0, j1)` that can show `p`, or `None`: the
+    /// projection of the corners of its world bounding box (the whole image when a corner
+    /// is behind the near plane).
+    fn screen_rect(&self, p: &Primitive, pose: &CameraPose, f: f32) -> Option<Rect> {
+        let (lo, hi) = p.shape.aabb();
+        let rt = pose.rotation.transpose();
         let near = self.model.config.near;
         let (w, h) = (self.iw as usize, self.ih as usize);
-        if pc.z + r < near {
+        let (mut u0, mut u1, mut v0, mut v1) = (
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+        );
+        let mut behind = 0;
+        for k in 0..8 {
+            let corner = Vec3::new(
+                if k & 1 == 0 { lo.x } else { hi.x },
+                if k & 2 == 0 { lo.y } else { hi.y },
+                if k & 4 == 0 { lo.z } else { hi.z },
+            );
+            let c = rt * (corner - pose.position);
+            if c.z < near {
+                behind += 1;
+                continue;
+            }
+            let (u, v) = (c.x / c.z, c.y / c.z);
+            u0 = u0.min(u);
+            u1 = u1.max(u);
+            v0 = v0.min(v);
+            v1 = v1.max(v);
+        }
+        if behind == 8 {
             return None;
         }
-        if pc.z - r < near {
+        if behind > 0 {
             return Some((0, w - 1, 0, h - 1));
         }
-        let (zn, zf) = (pc.z - r, pc.z + r);
-        let lo = |a: f32| (a / zn).min(a / zf);
-        let hi = |a: f32| (a / zn).max(a / zf);
         let (cx, cy) = (0.5 * w as f32, 0.5 * h as f32);
-        let (u0, u1) = (cx + f * lo(pc.x - r), cx + f * hi(pc.x + r));
-        let (v0, v1) = (cy + f * lo(pc.y - r), cy + f * hi(pc.y + r));
         // Pixel i is covered when its centre i + 0.5 lies in [u0, u1].
         let first = |a: f32| (a - 0.5).ceil().max(0.0);
         let last = |a: f32, n: usize| (a - 0.5).floor().min(n as f32 - 1.0);
-        let (i0, i1) = (first(u0), last(u1, w));
-        let (j0, j1) = (first(v0), last(v1, h));
+        let (i0, i1) = (first(cx + f * u0), last(cx + f * u1, w));
+        let (j0, j1) = (first(cy + f * v0), last(cy + f * v1, h));
         if i0 > i1 || j0 > j1 {
             return None;
         }
@@ -221,16 +282,28 @@ impl Camera for CpuRenderer {
         let up = Vec3::from(l.direction).normalize_or_zero().z.max(0.0);
         self.ensure_shaded(l.ambient + l.intensity * up);
         match self.scratch.take() {
-            None => self.render_internal(scene, pose, frame),
+            None => {
+                let rect = self.render_internal(scene, pose, frame);
+                frame.update_target_stats_in(rect);
+            }
             Some(mut buf) => {
                 self.render_internal(scene, pose, &mut buf);
                 downsample(&buf, frame, cfg.supersample as usize);
                 self.scratch = Some(buf);
+                frame.update_target_stats();
             }
         }
-        frame.update_target_stats();
         Ok(())
     }
+}
+
+/// `floor(v)` modulo 2^22 as the low bits of an integer, for |v| < 2^22: adding 1.5 * 2^23
+/// leaves the integer part of `v - 0.5` in the mantissa (round to nearest), which float
+/// arithmetic does in vector registers where a float-to-int conversion would not.
+#[inline(always)]
+fn wrapped_floor(v: f32) -> u32 {
+    const MAGIC: f32 = 12_582_912.0;
+    (v - 0.5 + MAGIC).to_bits()
 }
 
 /// Box-filters the supersampled buffer: mean colour, nearest depth, and the mask where the

@@ -76,12 +76,25 @@ impl Frame {
     /// Recomputes [`Frame::bbox`] and [`Frame::target_pixels`] from the mask.
     pub fn update_target_stats(&mut self) {
         let (w, h) = (self.width as usize, self.height as usize);
+        self.update_target_stats_in(Some((0, w - 1, 0, h - 1)));
+    }
+
+    /// [`Frame::update_target_stats`] knowing that the mask is zero outside the inclusive
+    /// rectangle `(i0, i1, j0, j1)` (`None`: everywhere).
+    pub(crate) fn update_target_stats_in(&mut self, rect: Option<(usize, usize, usize, usize)>) {
+        let w = self.width as usize;
         let (mut x0, mut y0, mut x1, mut y1) = (usize::MAX, usize::MAX, 0, 0);
         let mut count = 0u32;
-        for y in 0..h {
-            let row = &self.mask[y * w..(y + 1) * w];
+        let Some((i0, i1, j0, j1)) = rect else {
+            self.target_pixels = 0;
+            self.bbox = None;
+            return;
+        };
+        for y in j0..=j1 {
+            let row = &self.mask[y * w + i0..=y * w + i1];
             if let Some(first) = row.iter().position(|&m| m != 0) {
-                let last = w - 1 - row.iter().rev().position(|&m| m != 0).unwrap_or(0);
+                let first = first + i0;
+                let last = i1 - row.iter().rev().position(|&m| m != 0).unwrap_or(0);
                 count += row.iter().map(|&m| m as u32).sum::<u32>();
                 x0 = x0.min(first);
                 x1 = x1.max(last);

@@ -49,6 +49,32 @@ impl Shape {
         }
     }
 
+    /// The world-aligned bounding box (min, max corners).
+    pub fn aabb(&self) -> (Vec3, Vec3) {
+        match *self {
+            Shape::Sphere { center, radius } => {
+                (center - Vec3::splat(radius), center + Vec3::splat(radius))
+            }
+            Shape::Capsule { a, b, radius } => (
+                a.min(b) - Vec3::splat(radius),
+                a.max(b) + Vec3::splat(radius),
+            ),
+            Shape::Cuboid {
+                center,
+                half_extents,
+                rotation,
+            } => {
+                // Extent along each world axis: sum over box axes of |R_ij| h_j.
+                let e = Vec3::new(
+                    rotation.row(0).abs().dot(half_extents),
+                    rotation.row(1).abs().dot(half_extents),
+                    rotation.row(2).abs().dot(half_extents),
+                );
+                (center - e, center + e)
+            }
+        }
+    }
+
     fn is_finite(&self) -> bool {
         match *self {
             Shape::Sphere { center, radius } => {
