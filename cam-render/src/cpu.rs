@@ -134,6 +134,8 @@ impl CpuRenderer {
             let mut t_buf = [0.0f32; CHUNK];
             let mut idx = [0u32; CHUNK];
             for (c, cols) in self.col[..w].chunks(CHUNK).enumerate() {
+                // Count of pixels of the chunk that are not ground (branch-free, vectorises).
+                let mut not_ground = 0u32;
                 for ((&cx, t_out), i_out) in cols.iter().zip(t_buf.iter_mut()).zip(idx.iter_mut()) {
                     let dx = base.x + r0.x * cx;
                     let dy = base.y + r0.y * cx;
@@ -143,18 +145,21 @@ impl CpuRenderer {
                     let tj = wrapped_floor((o.y + t * dy) * scale) & wrap;
                     *t_out = t;
                     *i_out = (tj << shift) | ti;
+                    not_ground += u32::from(!(t > 0.0 && t < far));
                 }
                 let px0 = c * CHUNK;
                 let m = cols.len();
                 let rgb_c = &mut rgb[3 * px0..3 * (px0 + m)];
                 let dep_c = &mut depth[px0..px0 + m];
-                let all_ground = ground_visible && t_buf[..m].iter().all(|&t| t > 0.0 && t < far);
-                if all_ground {
-                    // The common case: a tight gather.
+                if ground_visible && not_ground == 0 {
+                    // The common case: a tight gather. Each texel is stored as four bytes whose
+                    // last one the next pixel overwrites; the chunk's last pixel stores three.
                     dep_c.copy_from_slice(&t_buf[..m]);
-                    for (px, &i) in rgb_c.chunks_exact_mut(3).zip(&idx[..m]) {
-                        px.copy_from_slice(&tex[i as usize][..3]);
+                    for (q, &i) in idx[..m - 1].iter().enumerate() {
+                        rgb_c[3 * q..3 * q + 4].copy_from_slice(&tex[i as usize]);
                     }
+                    let q = m - 1;
+                    rgb_c[3 * q..3 * q + 3].copy_from_slice(&tex[idx[q] as usize][..3]);
                     continue;
                 }
                 for (q, ((px, dep), &cx)) in rgb_c

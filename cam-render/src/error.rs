@@ -27,6 +27,13 @@ pub enum Error {
     /// A pose or primitive holds a NaN or an infinite value.
     #[error("`{0}` is not finite")]
     NonFinite(&'static str),
+    /// The requested backend is not compiled in (for example `WgpuRenderer` without the
+    /// `wgpu` cargo feature).
+    #[error("backend unavailable: {0}")]
+    BackendUnavailable(&'static str),
+    /// The GPU backend failed: no adapter, device lost, readback failed.
+    #[error("GPU backend: {0}")]
+    Gpu(String),
     /// Writing an image failed.
     #[error("cannot write {path}: {message}")]
     Image {

@@ -6,12 +6,14 @@
 //! - [`scene`]: primitives, ground, sky and light;
 //! - [`frame`]: the rendered frame and PNG export;
 //! - [`cpu`]: the CPU ray caster;
+//! - [`gpu`]: the wgpu backend (feature `wgpu`), batched;
 //! - [`texture`]: the mipmapped ground texture.
 
 pub mod camera;
 pub mod cpu;
 pub mod error;
 pub mod frame;
+pub mod gpu;
 pub mod scene;
 pub mod texture;
 
@@ -21,6 +23,7 @@ pub use camera::{CameraConfig, CameraModel, CameraPose};
 pub use cpu::CpuRenderer;
 pub use error::{Error, Result};
 pub use frame::{BBox, Frame};
+pub use gpu::WgpuRenderer;
 pub use scene::{GroundTexture, Light, Primitive, Scene, Shape, Sky};
 
 /// A camera that renders a [`Scene`] into a reusable [`Frame`].

@@ -470,6 +470,24 @@ pub enum GroundTexture {
     },
 }
 
+impl GroundTexture {
+    /// A random ground for augmentation: grass with a random seed (three in four) or tiles
+    /// of random size and colours.
+    pub fn random(rng: &mut impl rand::Rng) -> Self {
+        if rng.random::<f32>() < 0.75 {
+            GroundTexture::Grass { seed: rng.random() }
+        } else {
+            let mut c = || [rng.random::<u8>(), rng.random::<u8>(), rng.random::<u8>()];
+            let (a, b) = (c(), c());
+            GroundTexture::Tiles {
+                size: 0.25 + 1.75 * rng.random::<f32>(),
+                a,
+                b,
+            }
+        }
+    }
+}
+
 impl Default for GroundTexture {
     fn default() -> Self {
         GroundTexture::Grass { seed: 0 }
@@ -486,6 +504,21 @@ pub struct Light {
     pub intensity: f32,
     /// Ambient intensity.
     pub ambient: f32,
+}
+
+impl Light {
+    /// A random light for augmentation: the sun anywhere 15 to 90 degrees above the horizon,
+    /// diffuse intensity in [0.3, 0.9], ambient in [0.2, 0.6].
+    pub fn random(rng: &mut impl rand::Rng) -> Self {
+        let azimuth = std::f32::consts::TAU * rng.random::<f32>();
+        let elevation = (15.0 + 75.0 * rng.random::<f32>()).to_radians();
+        let (se, ce) = elevation.sin_cos();
+        Self {
+            direction: [ce * azimuth.cos(), ce * azimuth.sin(), se],
+            intensity: 0.3 + 0.6 * rng.random::<f32>(),
+            ambient: 0.2 + 0.4 * rng.random::<f32>(),
+        }
+    }
 }
 
 impl Default for Light {

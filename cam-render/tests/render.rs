@@ -270,3 +270,28 @@ proptest! {
         }
     }
 }
+
+#[cfg(not(feature = "wgpu"))]
+#[test]
+fn the_gpu_backend_is_a_typed_error_without_its_feature() {
+    let err = WgpuRenderer::new(CameraConfig::default(), GroundTexture::default()).unwrap_err();
+    assert!(matches!(err, Error::BackendUnavailable(_)), "{err}");
+}
+
+#[test]
+fn randomised_lighting_and_ground_change_the_image_but_not_the_mask() {
+    use rand::SeedableRng;
+    let (scene, pose, mut cam) = standard_scene(4);
+    let mut base = cam.new_frame();
+    cam.render(&scene, &pose, &mut base).unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+    let mut lit = scene.clone();
+    lit.light = Light::random(&mut rng);
+    let ground = GroundTexture::random(&mut rng);
+    cam.set_ground(ground);
+    let mut f = cam.new_frame();
+    cam.render(&lit, &pose, &mut f).unwrap();
+    assert_ne!(base.rgb, f.rgb);
+    assert_eq!(base.mask, f.mask);
+    assert_eq!(base.depth, f.depth);
+}
