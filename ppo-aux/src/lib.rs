@@ -1,3 +1,9 @@
-//! Will hold the `VecEnv` and `Trainer` traits, GAE (Eq. 6), clipped PPO (Eq. 5) and the auxiliary losses (Eq. 14, 19, 20).
+#![doc = include_str!("../README.md")]
 //!
-//! This crate is a placeholder in the workspace: its issue fills it. Nothing is implemented yet.
+//! # Modules
+//!
+//! - [`vec_env`]: the [`VecEnv`] trait that environments implement for the trainer.
+
+pub mod vec_env;
+
+pub use vec_env::{EnvError, ObsSpec, VecEnv, VecStep};

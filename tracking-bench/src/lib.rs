@@ -1,3 +1,26 @@
-//! Will compose the workspace: the tracking environment (reward Eq. 12), baselines, the CLI and the paper's experiments.
+#![doc = include_str!("../README.md")]
 //!
-//! This crate is a placeholder in the workspace: its issue fills it. Nothing is implemented yet.
+//! # Modules
+//!
+//! - [`scenario`]: scenario files;
+//! - [`env`]: the [`TrackingEnv`];
+//! - [`vec_env`]: the threaded [`TrackingVecEnv`] ([`ppo_aux::VecEnv`]);
+//! - [`reward`]: Eq. 11 and 12;
+//! - [`labels`]: the motion-in-depth label (Eq. 18, 19);
+//! - [`oracle`]: the oracle controller;
+//! - [`rollout`]: episodes, metrics and recordings.
+
+pub mod env;
+pub mod error;
+pub mod labels;
+pub mod oracle;
+pub mod reward;
+pub mod rollout;
+pub mod scenario;
+pub mod vec_env;
+
+pub use env::{EndReason, Observation, Step, StepInfo, TrackingEnv};
+pub use error::{Error, Result};
+pub use oracle::{Oracle, OracleGains};
+pub use scenario::{ActionMode, Randomisation, Scenario};
+pub use vec_env::TrackingVecEnv;

@@ -1,0 +1,48 @@
+//! One full environment step (25 physics and control substeps, the target, a rendered frame,
+//! reward and labels), in steps/s.
+#![allow(missing_docs)] // criterion_group! generates undocumented items
+
+use std::hint::black_box;
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use ppo_aux::VecEnv;
+use tracking_bench::{Oracle, OracleGains, Scenario, TrackingEnv, TrackingVecEnv};
+
+fn bench(c: &mut Criterion) {
+    let mut g = c.benchmark_group("env");
+    g.throughput(Throughput::Elements(1));
+    let sc = Scenario::default();
+    let mut env = TrackingEnv::new(sc.clone()).unwrap();
+    let mut oracle = Oracle::new(&sc, OracleGains::default());
+    let mut seed = 0;
+    env.reset(seed).unwrap();
+    let mut labels = vec![0.0f32; 144];
+    g.bench_function("step_with_labels", |b| {
+        b.iter(|| {
+            if env.done() {
+                seed += 1;
+                env.reset(seed).unwrap();
+                oracle.reset();
+            }
+            let a = oracle.act(env.info());
+            let s = env.step(black_box(&a)).unwrap();
+            s.obs.write_log_motion_in_depth(&mut labels);
+            black_box(s.reward)
+        })
+    });
+    g.finish();
+    let mut g = c.benchmark_group("vec_env_2");
+    g.throughput(Throughput::Elements(2));
+    for threads in [1, 2] {
+        let mut venv = TrackingVecEnv::new(&sc, 2, threads).unwrap();
+        venv.reset(0).unwrap();
+        let actions = vec![0.3f32, 0.0, 0.3, 0.0];
+        g.bench_function(format!("{threads}_threads"), |b| {
+            b.iter(|| black_box(venv.step(black_box(&actions)).unwrap().rewards[0]))
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -1,0 +1,419 @@
+//! [`TrackingEnv`]: the paper's V-REP task made fast and reproducible (Sec. 3.2, 3.4, 4.1.1).
+
+use cam_render::glam::{Quat, Vec3};
+use cam_render::{Camera, CameraModel, CameraPose, CpuRenderer, Frame, GroundTexture, Scene};
+use quad_dynamics::math::{Real, UnitQuat, Vec3 as DVec3N, yaw_of};
+use quad_dynamics::sensors::RangeScene;
+use quad_dynamics::{Dynamics, MotorCommand, QuadParams, Quadrotor, SimConfig, State};
+use quad_pid::{CascadedController, Controller, SensorEstimator, Setpoint};
+use serde::Serialize;
+use target_walker::{TargetMotion, Walker};
+
+use crate::error::{Error, Result};
+use crate::labels::log_motion_in_depth;
+use crate::reward::{polar, reward};
+use crate::scenario::{ActionMode, Prop, Scenario};
+
+/// Height of the label map of the motion in depth (the network's W map).
+pub const DEPTH_LABEL: (usize, usize) = (12, 12);
+
+/// Why an episode ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EndReason {
+    /// No target pixel in the frame, or the target's centre projects outside the image.
+    OutOfView,
+    /// The distance left the allowed band.
+    Distance,
+    /// The target reached the end of its path (a success).
+    TargetFinished,
+    /// The vehicle crashed.
+    Crash,
+    /// The step limit (truncation).
+    StepLimit,
+}
+
+/// Per-step information.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct StepInfo {
+    /// Control steps since the reset.
+    pub step: u32,
+    /// Distance to the target in the horizontal body frame, m (Eq. 11).
+    pub rho: f64,
+    /// Bearing of the target, rad, positive to the left (Eq. 11).
+    pub phi: f64,
+    /// Target pixels in the newest frame.
+    pub target_pixels: u32,
+    /// Altitude, m.
+    pub altitude: f64,
+    /// Why the episode ended, if it did.
+    pub end: Option<EndReason>,
+}
+
+/// The observation: the last three frames, oldest first (the frame after a reset is
+/// repeated).
+#[derive(Debug, Clone, Copy)]
+pub struct Observation<'a> {
+    /// `[O_{t-2}, O_{t-1}, O_t]`.
+    pub frames: [&'a Frame; 3],
+}
+
+impl Observation<'_> {
+    /// Writes the three RGB images, oldest first, into `out` (`3 * h * w * 3` bytes).
+    pub fn write_rgb(&self, out: &mut [u8]) {
+        let n = self.frames[0].rgb.len();
+        for (k, f) in self.frames.iter().enumerate() {
+            out[k * n..(k + 1) * n].copy_from_slice(&f.rgb);
+        }
+    }
+
+    /// Writes the three masks, oldest first.
+    pub fn write_masks(&self, out: &mut [u8]) {
+        let n = self.frames[0].mask.len();
+        for (k, f) in self.frames.iter().enumerate() {
+            out[k * n..(k + 1) * n].copy_from_slice(&f.mask);
+        }
+    }
+
+    /// Writes the log motion-in-depth label (Eq. 18, 19) of t-2 -> t.
+    pub fn write_log_motion_in_depth(&self, out: &mut [f32]) {
+        log_motion_in_depth(
+            self.frames[0],
+            self.frames[2],
+            DEPTH_LABEL.0,
+            DEPTH_LABEL.1,
+            out,
+        );
+    }
+}
+
+/// The result of [`TrackingEnv::step`]. The environment does not reset itself: after a
+/// terminal step `obs` is the final observation (the vectorised env resets and keeps it
+/// as `final_obs`).
+#[derive(Debug, Clone, Copy)]
+pub struct Step<'a> {
+    /// The new observation.
+    pub obs: Observation<'a>,
+    /// Eq. 12.
+    pub reward: f64,
+    /// The episode ended in a terminal state.
+    pub terminated: bool,
+    /// The step limit cut the episode.
+    pub truncated: bool,
+    /// Diagnostics.
+    pub info: StepInfo,
+}
+
+/// The active-tracking environment: a quadrotor with its low-level PID, a walking person,
+/// the onboard camera.
+pub struct TrackingEnv {
+    scenario: Scenario,
+    params: QuadParams,
+    quad: Quadrotor,
+    ctrl: CascadedController,
+    estimator: SensorEstimator,
+    range_scene: RangeScene,
+    walker: Walker,
+    camera: CpuRenderer,
+    scene: Scene,
+    /// Ring of the last three frames; `newest` indexes O_t.
+    frames: [Frame; 3],
+    newest: usize,
+    step: u32,
+    done: bool,
+    last_info: StepInfo,
+}
+
+impl std::fmt::Debug for TrackingEnv {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("TrackingEnv")
+            .field("scenario", &self.scenario.name)
+            .field("step", &self.step)
+            .finish()
+    }
+}
+
+impl TrackingEnv {
+    /// An environment for `scenario`; call [`TrackingEnv::reset`] before stepping.
+    pub fn new(scenario: Scenario) -> Result<Self> {
+        scenario.validate()?;
+        let params = QuadParams::preset(&scenario.vehicle)?;
+        let sim = SimConfig {
+            substep: scenario.substep,
+            ..SimConfig::default()
+        };
+        let quad = Quadrotor::new(params.clone(), sim)?;
+        let ctrl = CascadedController::new(&params)?;
+        let estimator = SensorEstimator::new(scenario.sensors, 0)?;
+        let walker = Walker::new(scenario.effective_walker())?;
+        let camera = CpuRenderer::new(scenario.camera, GroundTexture::default())?;
+        let mut scene = Scene::default();
+        for p in &scenario.props {
+            match *p {
+                Prop::Tree { at, height } => scene.add_tree(at[0], at[1], height),
+                Prop::Box {
+                    at,
+                    half_extents,
+                    color,
+                } => scene.add_box(at[0], at[1], Vec3::from(half_extents), color),
+                Prop::Post { at, height } => scene.add_post(at[0], at[1], height, [210, 210, 210]),
+            }
+        }
+        let frame = camera.new_frame();
+        let info = StepInfo {
+            step: 0,
+            rho: 0.0,
+            phi: 0.0,
+            target_pixels: 0,
+            altitude: 0.0,
+            end: None,
+        };
+        Ok(Self {
+            params,
+            quad,
+            ctrl,
+            estimator,
+            range_scene: RangeScene::default(),
+            walker,
+            camera,
+            scene,
+            frames: [frame.clone(), frame.clone(), frame],
+            newest: 0,
+            step: 0,
+            done: true,
+            last_info: info,
+            scenario,
+        })
+    }
+
+    /// The scenario.
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+
+    /// The action dimension.
+    pub fn action_dim(&self) -> usize {
+        self.scenario.action.dim()
+    }
+
+    /// The camera model.
+    pub fn camera_model(&self) -> &CameraModel {
+        self.camera.model()
+    }
+
+    /// The vehicle's state.
+    pub fn quad_state(&self) -> &State {
+        self.quad.state()
+    }
+
+    /// The target.
+    pub fn walker(&self) -> &Walker {
+        &self.walker
+    }
+
+    /// The newest frame.
+    pub fn frame(&self) -> &Frame {
+        &self.frames[self.newest]
+    }
+
+    /// The last step's information.
+    pub fn info(&self) -> &StepInfo {
+        &self.last_info
+    }
+
+    /// Whether the episode has ended (step after [`TrackingEnv::reset`] only).
+    pub fn done(&self) -> bool {
+        self.done
+    }
+
+    /// The current observation.
+    pub fn observation(&self) -> Observation<'_> {
+        let i = self.newest;
+        Observation {
+            frames: [
+                &self.frames[(i + 1) % 3],
+                &self.frames[(i + 2) % 3],
+                &self.frames[i],
+            ],
+        }
+    }
+
+    /// Starts an episode: the target at its path's start, the quadrotor hovering at the
+    /// scenario's altitude `start_distance` behind it along its walking direction, facing it.
+    pub fn reset(&mut self, seed: u64) -> Result<(Observation<'_>, StepInfo)> {
+        self.walker.reset(seed)?;
+        self.estimator = SensorEstimator::new(self.scenario.sensors, seed ^ 0x5eed)?;
+        let t = self.walker.state();
+        let (h, p) = (t.heading, t.position);
+        let start = DVec3N::new(
+            p.x - self.scenario.start_distance * h.cos(),
+            p.y - self.scenario.start_distance * h.sin(),
+            self.scenario.altitude,
+        );
+        self.quad
+            .reset(State::hover_with_yaw(&self.params, start, h))?;
+        self.ctrl.reset();
+        self.step = 0;
+        self.done = false;
+        self.render_into(self.newest)?;
+        // Repeat the first frame so the observation holds three.
+        let first = self.frames[self.newest].clone();
+        for k in 0..3 {
+            if k != self.newest {
+                self.frames[k].clone_from(&first);
+            }
+        }
+        let (rho, phi) = self.target_polar();
+        self.last_info = StepInfo {
+            step: 0,
+            rho,
+            phi,
+            target_pixels: first.target_pixels,
+            altitude: start.z,
+            end: None,
+        };
+        Ok((self.observation(), self.last_info))
+    }
+
+    /// The target's distance and bearing in the horizontal body frame (Eq. 11).
+    pub fn target_polar(&self) -> (f64, f64) {
+        let s = self.quad.state();
+        let t = self.walker.state().position;
+        let yaw = yaw_of(&s.attitude);
+        let (dx, dy) = (t.x - s.position.x, t.y - s.position.y);
+        let (sy, cy) = yaw.sin_cos();
+        polar(cy * dx + sy * dy, -sy * dx + cy * dy)
+    }
+
+    fn camera_pose(&self) -> CameraPose {
+        let s = self.quad.state();
+        let q = s.attitude.quaternion();
+        let p = s.position;
+        self.camera.model().pose(
+            Vec3::new(p.x as f32, p.y as f32, p.z as f32),
+            Quat::from_xyzw(q.i as f32, q.j as f32, q.k as f32, q.w as f32).normalize(),
+        )
+    }
+
+    fn render_into(&mut self, slot: usize) -> Result<()> {
+        self.scene.set_target(&self.walker.state().parts);
+        let pose = self.camera_pose();
+        self.camera
+            .render(&self.scene, &pose, &mut self.frames[slot])?;
+        Ok(())
+    }
+
+    /// Applies a normalised action for one control period: Eq. 21 scaling (or motor
+    /// thrusts), the low-level controller and the dynamics in substeps, the target's step,
+    /// a new frame; then the reward (Eq. 12) and the termination tests of Sec. 4.1.1.
+    pub fn step(&mut self, action: &[f32]) -> Result<Step<'_>> {
+        if self.done {
+            return Err(Error::Action("the episode has ended; call reset".into()));
+        }
+        if action.len() != self.action_dim() {
+            return Err(Error::Action(format!(
+                "expected {} values, got {}",
+                self.action_dim(),
+                action.len()
+            )));
+        }
+        if let Some(i) = action.iter().position(|a| !a.is_finite()) {
+            return Err(Error::Action(format!("component {i} is {}", action[i])));
+        }
+        let sc = &self.scenario;
+        let dt = sc.control_period;
+        let n = (dt / sc.substep - 1e-9).ceil().max(1.0) as usize;
+        let h = dt / n as Real;
+        let mut crashed = false;
+        match sc.action {
+            ActionMode::Velocity => {
+                // Eq. 10 (clip) and Eq. 21 (scale).
+                let v_fb = sc.c_fb * (action[0].clamp(-1.0, 1.0) as f64);
+                let v_yaw = sc.c_yaw * (action[1].clamp(-1.0, 1.0) as f64);
+                let sp = Setpoint {
+                    forward_speed: v_fb,
+                    yaw_rate: v_yaw,
+                    altitude: sc.altitude,
+                    ..Setpoint::default()
+                };
+                for _ in 0..n {
+                    let est = self.estimator.update(&self.quad, &self.range_scene, h);
+                    let cmd = self.ctrl.update(&est, &sp, h)?;
+                    crashed |= self.quad.step(&cmd, h)?.crashed;
+                }
+            }
+            ActionMode::Motor => {
+                let u = [0, 1, 2, 3].map(|i| 0.5 * (action[i].clamp(-1.0, 1.0) as f64 + 1.0));
+                let cmd = MotorCommand::from_normalized_thrust(&self.params, u)?;
+                for _ in 0..n {
+                    crashed |= self.quad.step(&cmd, h)?.crashed;
+                }
+            }
+        }
+        self.walker.step(dt)?;
+        self.newest = (self.newest + 1) % 3;
+        self.render_into(self.newest)?;
+        self.step += 1;
+        let (rho, phi) = self.target_polar();
+        let r = reward(&self.scenario.reward, rho, phi);
+        let frame = &self.frames[self.newest];
+        let [lo, hi] = self.scenario.distance_band;
+        let end = if crashed || self.quad.crashed() {
+            Some(EndReason::Crash)
+        } else if frame.target_pixels == 0 || !self.target_centre_in_view() {
+            Some(EndReason::OutOfView)
+        } else if rho < lo || rho > hi {
+            Some(EndReason::Distance)
+        } else if self.walker.finished() {
+            Some(EndReason::TargetFinished)
+        } else if self.step >= self.scenario.step_limit {
+            Some(EndReason::StepLimit)
+        } else {
+            None
+        };
+        let truncated = end == Some(EndReason::StepLimit);
+        let terminated = end.is_some() && !truncated;
+        self.done = end.is_some();
+        self.last_info = StepInfo {
+            step: self.step,
+            rho,
+            phi,
+            target_pixels: frame.target_pixels,
+            altitude: self.quad.state().position.z,
+            end,
+        };
+        Ok(Step {
+            obs: self.observation(),
+            reward: r,
+            terminated,
+            truncated,
+            info: self.last_info,
+        })
+    }
+
+    /// Whether the target's centre (its torso, at 0.68 of its height) projects inside the
+    /// image.
+    fn target_centre_in_view(&self) -> bool {
+        let t = self.walker.state();
+        let c = Vec3::new(
+            t.position.x as f32,
+            t.position.y as f32,
+            (0.68 * self.walker.config().body.height) as f32,
+        );
+        let model = self.camera.model();
+        match model.project(&self.camera_pose(), c) {
+            Some((u, v, _)) => {
+                u >= 0.0
+                    && v >= 0.0
+                    && u < model.config.width as f32
+                    && v < model.config.height as f32
+            }
+            None => false,
+        }
+    }
+
+    /// The attitude of the vehicle (for diagnostics).
+    pub fn attitude(&self) -> UnitQuat {
+        self.quad.state().attitude
+    }
+}

@@ -1,0 +1,289 @@
+//! Scenario files: the environment's settings, the walker and the scene, in TOML.
+
+use std::path::Path;
+
+use cam_render::CameraConfig;
+use quad_pid::SensorEstimatorConfig;
+use serde::{Deserialize, Serialize};
+use target_walker::{Appearance, Palette, PathSpec, SpeedProfile, WalkerConfig};
+
+use crate::error::{Error, Result};
+use crate::reward::RewardConfig;
+
+/// How the policy's action drives the vehicle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ActionMode {
+    /// The hierarchical framework: two normalised commands, forward speed and yaw rate,
+    /// scaled by Eq. 21 and flown by the cascaded PID at 2 m.
+    #[default]
+    Velocity,
+    /// The end-to-end ablation (Fig. 5a): four normalised rotor thrusts in [-1, 1] mapped
+    /// to [0, full thrust], held over the control period.
+    Motor,
+}
+
+impl ActionMode {
+    /// The action dimension.
+    pub fn dim(self) -> usize {
+        match self {
+            ActionMode::Velocity => 2,
+            ActionMode::Motor => 4,
+        }
+    }
+}
+
+/// The paper's randomisations (Sec. 3.2), each on or off; they override the walker's own
+/// settings: `visual` off gives the default palette, `speed` off a constant half of the
+/// maximum speed, `path` off a straight path of the configured length.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Randomisation {
+    /// New clothing colours every step.
+    pub visual: bool,
+    /// A new speed in [0, V_target] every step.
+    pub speed: bool,
+    /// A new random B-spline path every episode.
+    pub path: bool,
+}
+
+impl Default for Randomisation {
+    fn default() -> Self {
+        Self {
+            visual: true,
+            speed: true,
+            path: true,
+        }
+    }
+}
+
+/// A static distractor.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "kind", deny_unknown_fields)]
+pub enum Prop {
+    /// A tree of `height` metres at `(x, y)`.
+    Tree {
+        /// Position, m.
+        at: [f32; 2],
+        /// Height, m.
+        height: f32,
+    },
+    /// A box standing on the ground.
+    Box {
+        /// Position, m.
+        at: [f32; 2],
+        /// Half extents, m.
+        half_extents: [f32; 3],
+        /// sRGB colour.
+        color: [u8; 3],
+    },
+    /// A vertical post.
+    Post {
+        /// Position, m.
+        at: [f32; 2],
+        /// Height, m.
+        height: f32,
+    },
+}
+
+/// Everything that defines the task besides the seed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// A name for reports.
+    #[serde(default = "default_name")]
+    pub name: String,
+    /// Episodes are cut (truncated) after this many control steps.
+    #[serde(default = "default_step_limit")]
+    pub step_limit: u32,
+    /// Control period: one action, one frame, s.
+    #[serde(default = "default_control_period")]
+    pub control_period: f64,
+    /// Physics and low-level control substep, s.
+    #[serde(default = "default_substep")]
+    pub substep: f64,
+    /// Action mode.
+    #[serde(default)]
+    pub action: ActionMode,
+    /// Forward-speed scale C_fb of Eq. 21, m/s.
+    #[serde(default = "default_c_fb")]
+    pub c_fb: f64,
+    /// Yaw-rate scale C_yaw of Eq. 21, rad/s.
+    #[serde(default = "default_c_yaw")]
+    pub c_yaw: f64,
+    /// Altitude the low level holds, m.
+    #[serde(default = "default_altitude")]
+    pub altitude: f64,
+    /// Distance at the start, m (the quadrotor starts this far behind the target).
+    #[serde(default = "default_start_distance")]
+    pub start_distance: f64,
+    /// Episodes end when the distance leaves this band, m (the paper: [2, 4]).
+    #[serde(default = "default_band")]
+    pub distance_band: [f64; 2],
+    /// Reward coefficients.
+    #[serde(default)]
+    pub reward: RewardConfig,
+    /// Vehicle preset of `quad-dynamics` (`hummingbird` or `crazyflie`).
+    #[serde(default = "default_vehicle")]
+    pub vehicle: String,
+    /// The camera.
+    #[serde(default)]
+    pub camera: CameraConfig,
+    /// Sensor noise of the state estimate the low level uses.
+    #[serde(default)]
+    pub sensors: SensorEstimatorConfig,
+    /// The target.
+    #[serde(default)]
+    pub walker: WalkerConfig,
+    /// Randomisation switches.
+    #[serde(default)]
+    pub randomisation: Randomisation,
+    /// Static props.
+    #[serde(default)]
+    pub props: Vec<Prop>,
+    /// Default seed of runs of this scenario.
+    #[serde(default)]
+    pub seed: u64,
+}
+
+fn default_name() -> String {
+    "unnamed".into()
+}
+fn default_step_limit() -> u32 {
+    2000
+}
+fn default_control_period() -> f64 {
+    0.05
+}
+fn default_substep() -> f64 {
+    0.002
+}
+fn default_c_fb() -> f64 {
+    0.8
+}
+fn default_c_yaw() -> f64 {
+    0.1
+}
+fn default_altitude() -> f64 {
+    2.0
+}
+fn default_start_distance() -> f64 {
+    3.0
+}
+fn default_band() -> [f64; 2] {
+    [2.0, 4.0]
+}
+fn default_vehicle() -> String {
+    "hummingbird".into()
+}
+
+impl Default for Scenario {
+    /// The paper's training scenario (Sec. 4.1.1).
+    fn default() -> Self {
+        toml::from_str("").expect("every field has a default")
+    }
+}
+
+impl Scenario {
+    /// Parses a scenario; errors name the key and the file (`what`).
+    pub fn from_toml_str(text: &str, what: &str) -> Result<Self> {
+        let s: Self = toml::from_str(text).map_err(|e| Error::Scenario {
+            file: what.to_string(),
+            message: e.to_string(),
+        })?;
+        s.validate().map_err(|e| Error::Scenario {
+            file: what.to_string(),
+            message: e.to_string(),
+        })?;
+        Ok(s)
+    }
+
+    /// Reads a scenario file.
+    pub fn from_path(path: impl AsRef<Path>) -> Result<Self> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|e| Error::Scenario {
+            file: path.display().to_string(),
+            message: e.to_string(),
+        })?;
+        Self::from_toml_str(&text, &path.display().to_string())
+    }
+
+    /// Checks the settings (and the walker's and camera's).
+    pub fn validate(&self) -> Result<()> {
+        let bad = |key: &str, why: String| Err(Error::Config(format!("`{key}`: {why}")));
+        if !(self.control_period.is_finite()
+            && self.control_period > 0.0
+            && self.control_period <= 1.0)
+        {
+            return bad(
+                "control_period",
+                format!("must be in (0, 1] s, got {}", self.control_period),
+            );
+        }
+        if !(self.substep.is_finite() && self.substep > 0.0 && self.substep <= self.control_period)
+        {
+            return bad(
+                "substep",
+                format!("must be in (0, control_period], got {}", self.substep),
+            );
+        }
+        if self.step_limit == 0 {
+            return bad("step_limit", "must be positive".into());
+        }
+        for (k, v) in [
+            ("c_fb", self.c_fb),
+            ("c_yaw", self.c_yaw),
+            ("altitude", self.altitude),
+            ("start_distance", self.start_distance),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(k, format!("must be finite and positive, got {v}"));
+            }
+        }
+        let [lo, hi] = self.distance_band;
+        if !(lo.is_finite() && hi.is_finite() && 0.0 < lo && lo < hi) {
+            return bad(
+                "distance_band",
+                format!("need 0 < low < high, got [{lo}, {hi}]"),
+            );
+        }
+        quad_dynamics::QuadParams::preset(&self.vehicle)
+            .map_err(|e| Error::Config(format!("`vehicle`: {e}")))?;
+        self.camera
+            .validate()
+            .map_err(|e| Error::Config(format!("`camera`: {e}")))?;
+        self.effective_walker()
+            .validate()
+            .map_err(|e| Error::Config(format!("`walker`: {e}")))?;
+        Ok(())
+    }
+
+    /// The walker with the randomisation switches applied.
+    pub fn effective_walker(&self) -> WalkerConfig {
+        let mut w = self.walker.clone();
+        let r = self.randomisation;
+        if !r.visual {
+            w.appearance = match w.appearance {
+                Appearance::Fixed { palette } => Appearance::Fixed { palette },
+                _ => Appearance::Fixed {
+                    palette: Palette::default(),
+                },
+            };
+        }
+        if !r.speed
+            && let SpeedProfile::Random { max } = w.speed
+        {
+            w.speed = SpeedProfile::Constant { speed: 0.5 * max };
+        }
+        if !r.path
+            && let PathSpec::Random(cfg) = &w.path
+        {
+            let start = glam::DVec2::from(cfg.start);
+            let end = start + glam::DVec2::from_angle(cfg.heading) * cfg.length;
+            w.path = PathSpec::Waypoints {
+                points: vec![start.to_array(), end.to_array()],
+            };
+        }
+        w
+    }
+}
