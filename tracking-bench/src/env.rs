@@ -196,6 +196,25 @@ impl TrackingEnv {
         self.scenario.action.dim()
     }
 
+    /// The observation space: `3 x height x width x 3` bytes in [0, 255].
+    pub fn observation_space(&self) -> crate::BoxSpace {
+        let c = &self.scenario.camera;
+        crate::BoxSpace {
+            low: 0.0,
+            high: 255.0,
+            shape: vec![3, c.height as usize, c.width as usize, 3],
+        }
+    }
+
+    /// The action space: normalised commands in [-1, 1] (values outside are clipped, Eq. 10).
+    pub fn action_space(&self) -> crate::BoxSpace {
+        crate::BoxSpace {
+            low: -1.0,
+            high: 1.0,
+            shape: vec![self.action_dim()],
+        }
+    }
+
     /// The camera model.
     pub fn camera_model(&self) -> &CameraModel {
         self.camera.model()

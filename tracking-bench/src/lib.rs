@@ -3,10 +3,11 @@
 //! # Modules
 //!
 //! - [`scenario`]: scenario files;
-//! - [`env`]: the [`TrackingEnv`];
+//! - [`env`](mod@env): the [`TrackingEnv`];
 //! - [`vec_env`]: the threaded [`TrackingVecEnv`] ([`ppo_aux::VecEnv`]);
 //! - [`reward`]: Eq. 11 and 12;
 //! - [`labels`]: the motion-in-depth label (Eq. 18, 19);
+//! - [`spaces`]: observation and action spaces;
 //! - [`oracle`]: the oracle controller;
 //! - [`rollout`]: episodes, metrics and recordings.
 
@@ -17,10 +18,12 @@ pub mod oracle;
 pub mod reward;
 pub mod rollout;
 pub mod scenario;
+pub mod spaces;
 pub mod vec_env;
 
 pub use env::{EndReason, Observation, Step, StepInfo, TrackingEnv};
 pub use error::{Error, Result};
 pub use oracle::{Oracle, OracleGains};
 pub use scenario::{ActionMode, Randomisation, Scenario};
+pub use spaces::BoxSpace;
 pub use vec_env::TrackingVecEnv;

@@ -23,6 +23,9 @@ fn seeded_reset_is_deterministic_and_observations_fit_their_space() {
     a.reset(7).unwrap().0.write_rgb(&mut obs_a);
     b.reset(7).unwrap().0.write_rgb(&mut obs_b);
     assert_eq!(obs_a, obs_b);
+    assert!(a.observation_space().contains_u8(&obs_a));
+    assert!(a.action_space().contains(&[0.5, -1.0]));
+    assert!(!a.action_space().contains(&[0.5]));
     // The first observation repeats the first frame three times.
     let n = 64 * 64 * 3;
     assert_eq!(obs_a[..n], obs_a[n..2 * n]);
@@ -32,6 +35,7 @@ fn seeded_reset_is_deterministic_and_observations_fit_their_space() {
         let sa = a.step(&action).unwrap();
         let (ra, ta, ua, ia) = (sa.reward, sa.terminated, sa.truncated, sa.info);
         sa.obs.write_rgb(&mut obs_a);
+        assert!(a.observation_space().contains_u8(&obs_a));
         let sb = b.step(&action).unwrap();
         sb.obs.write_rgb(&mut obs_b);
         assert_eq!(obs_a, obs_b, "step {k}");

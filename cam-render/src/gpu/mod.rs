@@ -2,7 +2,7 @@
 //! cameras in one submission into one atlas buffer with one readback.
 //!
 //! Without the `wgpu` cargo feature, [`WgpuRenderer::new`] returns
-//! [`Error::BackendUnavailable`].
+//! [`Error::BackendUnavailable`](crate::Error::BackendUnavailable).
 
 #[cfg(feature = "wgpu")]
 mod imp;
