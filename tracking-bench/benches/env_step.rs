@@ -36,9 +36,26 @@ fn bench(c: &mut Criterion) {
     for threads in [1, 2] {
         let mut venv = TrackingVecEnv::new(&sc, 2, threads).unwrap();
         venv.reset(0).unwrap();
-        let actions = vec![0.3f32, 0.0, 0.3, 0.0];
+        let mut oracles = [
+            Oracle::new(&sc, OracleGains::default()),
+            Oracle::new(&sc, OracleGains::default()),
+        ];
+        let mut actions = [0.0f32; 4];
         g.bench_function(format!("{threads}_threads"), |b| {
-            b.iter(|| black_box(venv.step(black_box(&actions)).unwrap().rewards[0]))
+            b.iter(|| {
+                // Oracle actions keep episodes at their real length (resets included).
+                for ((env, o), a) in venv
+                    .envs()
+                    .zip(oracles.iter_mut())
+                    .zip(actions.chunks_mut(2))
+                {
+                    if env.info().step == 0 {
+                        o.reset();
+                    }
+                    a.copy_from_slice(&o.act(env.info()));
+                }
+                black_box(venv.step(black_box(&actions)).unwrap().rewards[0])
+            })
         });
     }
     g.finish();

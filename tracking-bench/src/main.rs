@@ -138,17 +138,41 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             if envs == 0 {
                 bail!("--envs must be positive");
             }
+            if sc.action != tracking_bench::ActionMode::Velocity {
+                bail!(
+                    "bench drives the environments with the oracle: use a velocity-mode scenario"
+                );
+            }
+            // Oracle actions keep episodes at their real length, so resets weigh what they
+            // weigh in training.
             let mut rates = Vec::new();
             for threads in [1usize, 2] {
                 let mut venv = TrackingVecEnv::new(&sc, envs, threads)?;
-                let actions = vec![0.2f32; envs * venv.spec().action_dim];
+                let mut oracles: Vec<Oracle> = (0..envs)
+                    .map(|_| Oracle::new(&sc, OracleGains::default()))
+                    .collect();
+                let mut actions = vec![0.0f32; envs * venv.spec().action_dim];
                 venv.reset(1)?;
+                let mut act = |venv: &TrackingVecEnv, actions: &mut [f32]| {
+                    for ((env, o), a) in venv
+                        .envs()
+                        .zip(oracles.iter_mut())
+                        .zip(actions.chunks_mut(2))
+                    {
+                        if env.info().step == 0 {
+                            o.reset();
+                        }
+                        a.copy_from_slice(&o.act(env.info()));
+                    }
+                };
                 for _ in 0..10 {
+                    act(&venv, &mut actions);
                     venv.step(&actions)?;
                 }
                 let start = Instant::now();
                 let mut steps = 0u64;
                 while start.elapsed().as_secs_f64() < seconds {
+                    act(&venv, &mut actions);
                     venv.step(&actions)?;
                     steps += envs as u64;
                 }

@@ -1,7 +1,6 @@
 //! [`TrackingVecEnv`]: N environments stepped in parallel, implementing [`ppo_aux::VecEnv`].
 
 use ppo_aux::{EnvError, ObsSpec, VecEnv, VecStep};
-use rayon::prelude::*;
 
 use crate::env::{DEPTH_LABEL, TrackingEnv};
 use crate::error::Result;
@@ -27,11 +26,81 @@ struct Slot {
     episodes: u64,
 }
 
-/// N tracking environments with same-step autoreset, stepped on a thread pool. Results do
-/// not depend on the number of threads.
+/// A contiguous group of environments and their parts of the batch buffers.
+struct Group<'a> {
+    base: usize,
+    slots: &'a mut [Slot],
+    actions: &'a [f32],
+    obs: &'a mut [u8],
+    fin: &'a mut [u8],
+    masks: &'a mut [u8],
+    mid: &'a mut [f32],
+    rewards: &'a mut [f32],
+    term: &'a mut [bool],
+    trunc: &'a mut [bool],
+    errors: &'a mut [Option<String>],
+}
+
+/// Whether a group steps or resets.
+#[derive(Clone, Copy)]
+enum Op {
+    Reset,
+    Step,
+}
+
+impl Group<'_> {
+    /// Steps (or resets) every environment of the group on the calling thread.
+    fn run(self, op: Op, spec: &ObsSpec, seed: u64) {
+        let (ol, ml, dl, a) = (
+            spec.obs_len(),
+            spec.mask_len(),
+            spec.depth_label_len(),
+            spec.action_dim,
+        );
+        for (k, slot) in self.slots.iter_mut().enumerate() {
+            let i = self.base + k;
+            let o = &mut self.obs[k * ol..(k + 1) * ol];
+            let result = (|| -> Result<()> {
+                match op {
+                    Op::Reset => {
+                        slot.episodes = 0;
+                        self.rewards[k] = 0.0;
+                        self.term[k] = false;
+                        self.trunc[k] = false;
+                        slot.env.reset(episode_seed(seed, i, 0))?;
+                    }
+                    Op::Step => {
+                        let s = slot.env.step(&self.actions[k * a..(k + 1) * a])?;
+                        self.rewards[k] = s.reward as f32;
+                        self.term[k] = s.terminated;
+                        self.trunc[k] = s.truncated;
+                        if s.terminated || s.truncated {
+                            s.obs.write_rgb(&mut self.fin[k * ol..(k + 1) * ol]);
+                            slot.episodes += 1;
+                            slot.env.reset(episode_seed(seed, i, slot.episodes))?;
+                        }
+                    }
+                }
+                let ob = slot.env.observation();
+                ob.write_rgb(o);
+                ob.write_masks(&mut self.masks[k * ml..(k + 1) * ml]);
+                ob.write_log_motion_in_depth(&mut self.mid[k * dl..(k + 1) * dl]);
+                Ok(())
+            })();
+            self.errors[k] = result.err().map(|e| e.to_string());
+        }
+    }
+}
+
+/// N tracking environments with same-step autoreset, stepped on `threads` threads: the
+/// environments are split into contiguous groups, the calling thread steps the first group
+/// and a pool of `threads - 1` workers the others. Results do not depend on the number of
+/// threads.
 pub struct TrackingVecEnv {
     slots: Vec<Slot>,
-    pool: rayon::ThreadPool,
+    /// `threads - 1` workers; `None` for one thread.
+    pool: Option<rayon::ThreadPool>,
+    threads: usize,
     spec: ObsSpec,
     seed: u64,
     obs: Vec<u8>,
@@ -48,7 +117,7 @@ impl std::fmt::Debug for TrackingVecEnv {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("TrackingVecEnv")
             .field("num_envs", &self.slots.len())
-            .field("threads", &self.pool.current_num_threads())
+            .field("threads", &self.threads)
             .finish()
     }
 }
@@ -64,10 +133,17 @@ impl TrackingVecEnv {
         let slots = (0..n)
             .map(|_| TrackingEnv::new(scenario.clone()).map(|env| Slot { env, episodes: 0 }))
             .collect::<Result<Vec<_>>>()?;
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .map_err(|e| crate::Error::Config(format!("thread pool: {e}")))?;
+        let threads = threads.min(n);
+        let pool = if threads == 1 {
+            None
+        } else {
+            Some(
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads - 1)
+                    .build()
+                    .map_err(|e| crate::Error::Config(format!("thread pool: {e}")))?,
+            )
+        };
         let c = &scenario.camera;
         let spec = ObsSpec {
             frames: 3,
@@ -79,6 +155,7 @@ impl TrackingVecEnv {
         };
         Ok(Self {
             pool,
+            threads,
             seed: 0,
             obs: vec![0; n * spec.obs_len()],
             final_obs: vec![0; n * spec.obs_len()],
@@ -93,7 +170,7 @@ impl TrackingVecEnv {
         })
     }
 
-    /// The environments (for diagnostics).
+    /// The environments (for diagnostics and for controllers that read their state).
     pub fn envs(&self) -> impl Iterator<Item = &TrackingEnv> {
         self.slots.iter().map(|s| &s.env)
     }
@@ -124,6 +201,72 @@ impl TrackingVecEnv {
             None => Ok(()),
         }
     }
+
+    /// Runs `op` over every environment, in groups across the threads.
+    fn run(&mut self, op: Op, actions: &[f32]) {
+        let spec = self.spec;
+        let seed = self.seed;
+        let n = self.slots.len();
+        let g = n.div_ceil(self.threads);
+        let (ol, ml, dl, a) = (
+            spec.obs_len(),
+            spec.mask_len(),
+            spec.depth_label_len(),
+            spec.action_dim,
+        );
+        // Actions are absent on reset: give every group an empty slice.
+        let action_chunks: Box<dyn Iterator<Item = &[f32]>> = if actions.is_empty() {
+            Box::new(std::iter::repeat_n(&[][..], n.div_ceil(g)))
+        } else {
+            Box::new(actions.chunks(g * a))
+        };
+        let mut groups = self
+            .slots
+            .chunks_mut(g)
+            .zip(action_chunks)
+            .zip(self.obs.chunks_mut(g * ol))
+            .zip(self.final_obs.chunks_mut(g * ol))
+            .zip(self.masks.chunks_mut(g * ml))
+            .zip(self.mid.chunks_mut(g * dl))
+            .zip(self.rewards.chunks_mut(g))
+            .zip(self.terminated.chunks_mut(g))
+            .zip(self.truncated.chunks_mut(g))
+            .zip(self.errors.chunks_mut(g))
+            .enumerate()
+            .map(
+                |(
+                    k,
+                    (
+                        ((((((((slots, actions), obs), fin), masks), mid), rewards), term), trunc),
+                        errors,
+                    ),
+                )| Group {
+                    base: k * g,
+                    slots,
+                    actions,
+                    obs,
+                    fin,
+                    masks,
+                    mid,
+                    rewards,
+                    term,
+                    trunc,
+                    errors,
+                },
+            );
+        match &self.pool {
+            None => groups.for_each(|grp| grp.run(op, &spec, seed)),
+            Some(pool) => pool.in_place_scope(|s| {
+                let first = groups.next();
+                for grp in groups {
+                    s.spawn(move |_| grp.run(op, &spec, seed));
+                }
+                if let Some(grp) = first {
+                    grp.run(op, &spec, seed);
+                }
+            }),
+        }
+    }
 }
 
 impl VecEnv for TrackingVecEnv {
@@ -137,48 +280,13 @@ impl VecEnv for TrackingVecEnv {
 
     fn reset(&mut self, seed: u64) -> Result<VecStep<'_>, EnvError> {
         self.seed = seed;
-        let spec = self.spec;
-        let (ol, ml, dl) = (spec.obs_len(), spec.mask_len(), spec.depth_label_len());
-        let slots = &mut self.slots;
-        let (obs, masks, mid, rewards, errors) = (
-            &mut self.obs,
-            &mut self.masks,
-            &mut self.mid,
-            &mut self.rewards,
-            &mut self.errors,
-        );
-        self.terminated.iter_mut().for_each(|t| *t = false);
-        self.truncated.iter_mut().for_each(|t| *t = false);
-        self.pool.install(|| {
-            slots
-                .par_iter_mut()
-                .zip(obs.par_chunks_mut(ol))
-                .zip(masks.par_chunks_mut(ml))
-                .zip(mid.par_chunks_mut(dl))
-                .zip(rewards.par_iter_mut())
-                .zip(errors.par_iter_mut())
-                .enumerate()
-                .for_each(|(i, (((((slot, o), m), d), r), err))| {
-                    slot.episodes = 0;
-                    *r = 0.0;
-                    *err = match slot.env.reset(episode_seed(seed, i, 0)) {
-                        Ok((ob, _)) => {
-                            ob.write_rgb(o);
-                            ob.write_masks(m);
-                            ob.write_log_motion_in_depth(d);
-                            None
-                        }
-                        Err(e) => Some(e.to_string()),
-                    };
-                });
-        });
+        self.run(Op::Reset, &[]);
         self.first_error()?;
         Ok(self.view())
     }
 
     fn step(&mut self, actions: &[f32]) -> Result<VecStep<'_>, EnvError> {
-        let spec = self.spec;
-        let a = spec.action_dim;
+        let a = self.spec.action_dim;
         if actions.len() != a * self.slots.len() {
             return Err(EnvError {
                 env: 0,
@@ -189,56 +297,7 @@ impl VecEnv for TrackingVecEnv {
                 ),
             });
         }
-        let seed = self.seed;
-        let (ol, ml, dl) = (spec.obs_len(), spec.mask_len(), spec.depth_label_len());
-        let slots = &mut self.slots;
-        let (obs, fin, masks, mid) = (
-            &mut self.obs,
-            &mut self.final_obs,
-            &mut self.masks,
-            &mut self.mid,
-        );
-        let (rewards, term, trunc, errors) = (
-            &mut self.rewards,
-            &mut self.terminated,
-            &mut self.truncated,
-            &mut self.errors,
-        );
-        self.pool.install(|| {
-            slots
-                .par_iter_mut()
-                .zip(actions.par_chunks(a))
-                .zip(obs.par_chunks_mut(ol))
-                .zip(fin.par_chunks_mut(ol))
-                .zip(masks.par_chunks_mut(ml))
-                .zip(mid.par_chunks_mut(dl))
-                .zip(rewards.par_iter_mut())
-                .zip(term.par_iter_mut())
-                .zip(trunc.par_iter_mut())
-                .zip(errors.par_iter_mut())
-                .enumerate()
-                .for_each(
-                    |(i, (((((((((slot, act), o), f), m), d), r), te), tr), err))| {
-                        let mut run = || -> Result<()> {
-                            let s = slot.env.step(act)?;
-                            *r = s.reward as f32;
-                            *te = s.terminated;
-                            *tr = s.truncated;
-                            if s.terminated || s.truncated {
-                                s.obs.write_rgb(f);
-                                slot.episodes += 1;
-                                slot.env.reset(episode_seed(seed, i, slot.episodes))?;
-                            }
-                            let ob = slot.env.observation();
-                            ob.write_rgb(o);
-                            ob.write_masks(m);
-                            ob.write_log_motion_in_depth(d);
-                            Ok(())
-                        };
-                        *err = run().err().map(|e| e.to_string());
-                    },
-                );
-        });
+        self.run(Op::Step, actions);
         self.first_error()?;
         Ok(self.view())
     }
