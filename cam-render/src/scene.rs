@@ -97,42 +97,11 @@ impl Shape {
     }
 
     /// The nearest intersection of the ray `o + t d` with `t` in `(t_min, t_max)`:
-    /// `(t, outward normal)`. `d` need not be normalised; `t` is in units of `d`.
+    /// `(t, outward normal)`. `d` need not be normalised; `t` is in units of `d`. For many
+    /// rays from one origin, [`Shape::prepare`] once and intersect the [`Prepared`] shape.
     #[inline]
     pub fn intersect(&self, o: Vec3, d: Vec3, t_min: f32, t_max: f32) -> Option<(f32, Vec3)> {
-        match *self {
-            Shape::Sphere { center, radius } => {
-                let oc = o - center;
-                let a = d.dot(d);
-                let b = oc.dot(d);
-                let c = oc.dot(oc) - radius * radius;
-                let disc = b * b - a * c;
-                if disc < 0.0 {
-                    return None;
-                }
-                let t = (-b - disc.sqrt()) / a;
-                if t <= t_min || t >= t_max {
-                    return None;
-                }
-                Some((t, (oc + d * t) / radius))
-            }
-            Shape::Capsule { a, b, radius } => capsule(o, d, a, b, radius, t_min, t_max),
-            Shape::Cuboid {
-                center,
-                half_extents,
-                rotation,
-            } => {
-                let rt = rotation.transpose();
-                cuboid_tail(
-                    rt * (o - center),
-                    rt * d,
-                    half_extents,
-                    rotation,
-                    t_min,
-                    t_max,
-                )
-            }
-        }
+        self.prepare(o).intersect(d, t_min, t_max)
     }
 }
 
@@ -288,41 +257,6 @@ impl Prepared {
             }
         }
     }
-}
-
-/// Ray-capsule intersection: the cylinder's side, then the end caps.
-#[inline]
-fn capsule(
-    o: Vec3,
-    d: Vec3,
-    a: Vec3,
-    b: Vec3,
-    r: f32,
-    t_min: f32,
-    t_max: f32,
-) -> Option<(f32, Vec3)> {
-    let ba = b - a;
-    let oa = o - a;
-    let baba = ba.dot(ba);
-    let bard = ba.dot(d);
-    let baoa = ba.dot(oa);
-    let rdoa = d.dot(oa);
-    let oaoa = oa.dot(oa);
-    let dd = d.dot(d);
-    let qa = baba * dd - bard * bard;
-    let qb = baba * rdoa - baoa * bard;
-    let qc = baba * oaoa - baoa * baoa - r * r * baba;
-    capsule_tail(
-        o,
-        d,
-        a,
-        b,
-        r,
-        t_min,
-        t_max,
-        [ba, oa],
-        [baba, baoa, bard, dd, qa, qb, qc],
-    )
 }
 
 /// The part of the capsule test after the dot products.

@@ -6,6 +6,7 @@ use std::hint::black_box;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use ppo_aux::VecEnv;
+use tracking_bench::oracle::oracle_actions;
 use tracking_bench::{Oracle, OracleGains, Scenario, TrackingEnv, TrackingVecEnv};
 
 fn bench(c: &mut Criterion) {
@@ -44,16 +45,7 @@ fn bench(c: &mut Criterion) {
         g.bench_function(format!("{threads}_threads"), |b| {
             b.iter(|| {
                 // Oracle actions keep episodes at their real length (resets included).
-                for ((env, o), a) in venv
-                    .envs()
-                    .zip(oracles.iter_mut())
-                    .zip(actions.chunks_mut(2))
-                {
-                    if env.info().step == 0 {
-                        o.reset();
-                    }
-                    a.copy_from_slice(&o.act(env.info()));
-                }
+                oracle_actions(&venv, &mut oracles, &mut actions);
                 black_box(venv.step(black_box(&actions)).unwrap().rewards[0])
             })
         });

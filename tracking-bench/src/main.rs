@@ -7,6 +7,7 @@ use anyhow::{Context, bail};
 use clap::{Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use ppo_aux::VecEnv;
+use tracking_bench::oracle::oracle_actions;
 use tracking_bench::rollout::{Recording, Summary, run_episode, write_metrics, write_recording};
 use tracking_bench::{Oracle, OracleGains, Scenario, TrackingEnv, TrackingVecEnv};
 
@@ -153,26 +154,14 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                     .collect();
                 let mut actions = vec![0.0f32; envs * venv.spec().action_dim];
                 venv.reset(1)?;
-                let mut act = |venv: &TrackingVecEnv, actions: &mut [f32]| {
-                    for ((env, o), a) in venv
-                        .envs()
-                        .zip(oracles.iter_mut())
-                        .zip(actions.chunks_mut(2))
-                    {
-                        if env.info().step == 0 {
-                            o.reset();
-                        }
-                        a.copy_from_slice(&o.act(env.info()));
-                    }
-                };
                 for _ in 0..10 {
-                    act(&venv, &mut actions);
+                    oracle_actions(&venv, &mut oracles, &mut actions);
                     venv.step(&actions)?;
                 }
                 let start = Instant::now();
                 let mut steps = 0u64;
                 while start.elapsed().as_secs_f64() < seconds {
-                    act(&venv, &mut actions);
+                    oracle_actions(&venv, &mut oracles, &mut actions);
                     venv.step(&actions)?;
                     steps += envs as u64;
                 }
