@@ -105,6 +105,7 @@ impl Mixer {
     /// Rotor thrusts (N) for a wrench. On saturation the collective thrust is kept (within
     /// what four rotors can give), then roll and pitch torques are scaled down together,
     /// then the yaw torque: yaw authority is given up first.
+    #[inline(always)]
     pub fn thrusts(&self, w: &Wrench) -> [Real; 4] {
         let (lo, hi) = (self.f_min, self.f_max);
         let u = [w.thrust, w.torque.x, w.torque.y, w.torque.z];
@@ -138,6 +139,7 @@ impl Mixer {
     }
 
     /// Rotor-speed command for a wrench (see [`Mixer::thrusts`] for the saturation policy).
+    #[inline(always)]
     pub fn mix(&self, w: &Wrench) -> MotorCommand {
         let f = self.thrusts(w);
         MotorCommand::new(f.map(|fi| (fi * self.inv_k_eta).sqrt()))
