@@ -22,7 +22,7 @@ const GL8: [(f64, f64); 8] = [
 /// Initial sub-intervals of each knot span in the arc-length table; each is then halved
 /// until the interpolated parameter is accurate to [`TABLE_TOLERANCE`] in arc length.
 const MIN_PER_SPAN: usize = 8;
-/// Largest arc-length error of the table's interpolation at a sub-interval's midpoint, m.
+/// Largest arc-length error of the table's interpolation at a sub-interval's quarter points, m.
 const TABLE_TOLERANCE: f64 = 1e-11;
 /// Deepest halving of an initial sub-interval.
 const MAX_DEPTH: u32 = 16;
@@ -37,8 +37,8 @@ struct Table {
 
 impl Table {
     /// Appends the node at `u1` (the node at `u0` is the last one), halving the interval
-    /// while the quintic interpolation misses the midpoint's arc length by more than the
-    /// tolerance.
+    /// while the quintic interpolation misses the arc length at a quarter point by more than
+    /// the tolerance.
     fn refine(
         &mut self,
         spline: &BSpline,
@@ -52,9 +52,13 @@ impl Table {
         let j = self.u.len() - 1;
         if depth < MAX_DEPTH {
             let (du0, ddu0) = (self.du[j], self.ddu[j]);
-            let u_mid = quintic(0.5, len, [u0, u1], [du0, du1], [ddu0, ddu1]);
-            let err = (gauss_length(spline, u0, u_mid) - 0.5 * len).abs();
-            if err > TABLE_TOLERANCE {
+            // Probe three interior points: the interpolation error can change sign inside
+            // an interval, so a midpoint alone can read zero where the quarters do not.
+            let inaccurate = [0.25, 0.5, 0.75].iter().any(|&f| {
+                let u = quintic(f, len, [u0, u1], [du0, du1], [ddu0, ddu1]);
+                (gauss_length(spline, u0, u) - f * len).abs() > TABLE_TOLERANCE
+            });
+            if inaccurate {
                 let um = 0.5 * (u0 + u1);
                 self.refine(spline, u0, um, depth + 1, node)?;
                 return self.refine(spline, um, u1, depth + 1, node);
