@@ -3,7 +3,34 @@
 //! # Modules
 //!
 //! - [`vec_env`]: the [`VecEnv`] trait that environments implement for the trainer.
+//! - [`config`]: [`PpoConfig`], Table 1's hyperparameters and the open choices.
+//! - [`trainer`]: the [`Trainer`] trait and [`PpoTrainer`] (Algorithm 1).
+//! - [`buffer`]: [`RolloutBuffer`].
+//! - [`gae`]: generalised advantage estimation (Eq. 6).
+//! - [`losses`]: clipped surrogate (Eq. 5), value loss, L_Seg (Eq. 14), L_Dep (Eq. 19),
+//!   approximate KL, clip fraction, explained variance.
+//! - [`optim`]: [`Adam`] with inspectable moments, gradient-norm clipping.
+//! - [`metrics`]: per-iteration metrics with CleanRL's names, JSONL and CSV.
+//! - [`run`]: the run loop with checkpoints and a progress bar.
+//! - [`blob`]: a tiny image environment and policy for tests and examples.
 
+pub mod blob;
+pub mod buffer;
+pub mod config;
+pub mod error;
+pub mod gae;
+pub mod losses;
+pub mod metrics;
+pub mod optim;
+pub mod run;
+pub mod trainer;
 pub mod vec_env;
 
+pub use buffer::RolloutBuffer;
+pub use config::PpoConfig;
+pub use error::{Error, Result};
+pub use metrics::IterationMetrics;
+pub use optim::Adam;
+pub use run::{RunOptions, train};
+pub use trainer::{PpoTrainer, Trainer, TrainerState};
 pub use vec_env::{EnvError, ObsSpec, VecEnv, VecStep};

@@ -1,3 +1,46 @@
-//! Will hold the `Policy` trait and the network of Table A1 (CBAM spatial encoder, feature-difference temporal encoder, actor and critic).
+#![doc = include_str!("../README.md")]
 //!
-//! This crate is a placeholder in the workspace: its issue fills it. Nothing is implemented yet.
+//! # Modules
+//!
+//! - [`config`]: [`TrackerNetConfig`], the sizes of Table A1 and the choices it leaves open.
+//! - [`net`]: [`TrackerNet`], the reference network in candle's ops.
+//! - [`policy`]: the [`Policy`] trait (act, evaluate) and its Gaussian head.
+//! - [`gaussian`]: log-probability, entropy and clipping (Eq. 9-10).
+//! - [`batch_norm`]: [`BatchNorm2d`] with train and eval modes.
+//! - [`layers`]: [`Conv2d`] and [`Linear`].
+//! - [`init`]: seeded orthogonal and fan-in initialisation.
+//! - [`checkpoint`]: safetensors + JSON sidecar, atomic writes, typed load errors.
+//! - [`obs`]: `u8` frame stacks to input tensors.
+//! - [`train_step`]: the stand-in training step of the PyTorch reference bench, Adam, BCE.
+
+pub mod batch_norm;
+pub mod checkpoint;
+pub mod config;
+pub mod error;
+pub mod gaussian;
+pub mod init;
+pub mod layers;
+pub mod net;
+pub mod obs;
+pub mod policy;
+pub mod train_step;
+
+pub use batch_norm::{BatchNorm2d, BnMode};
+pub use candle_core::{DType, Device, Tensor, Var};
+pub use checkpoint::Sidecar;
+pub use config::TrackerNetConfig;
+pub use error::{Error, Result};
+pub use layers::{Conv2d, Linear};
+pub use net::{NetOutput, TrackerNet};
+pub use obs::{obs_to_tensor, write_obs_f32};
+pub use policy::{Acted, Evaluation, Policy, Sampling};
+
+/// The device to build networks on: the CPU, or with the `cuda` feature the first CUDA
+/// device when one answers.
+pub fn default_device() -> Device {
+    #[cfg(feature = "cuda")]
+    if let Ok(d) = Device::new_cuda(0) {
+        return d;
+    }
+    Device::Cpu
+}

@@ -1,0 +1,195 @@
+//! [`IterationMetrics`]: what each iteration logs, under CleanRL's metric names, and the
+//! JSONL and CSV writers.
+
+use std::io::Write;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+
+/// One iteration's figures. Field names in JSON are CleanRL's TensorBoard tags.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct IterationMetrics {
+    /// Iteration number (1-based, after the update).
+    pub iteration: usize,
+    /// Environment steps so far (all actors).
+    pub global_step: u64,
+    /// Mean return of the episodes that ended in this iteration.
+    #[serde(rename = "charts/episodic_return")]
+    pub episodic_return: Option<f64>,
+    /// Mean length of those episodes.
+    #[serde(rename = "charts/episodic_length")]
+    pub episodic_length: Option<f64>,
+    /// How many episodes ended.
+    #[serde(rename = "charts/episodes")]
+    pub episodes: usize,
+    /// Adam step size.
+    #[serde(rename = "charts/learning_rate")]
+    pub learning_rate: f64,
+    /// Clipped surrogate loss (mean over minibatches).
+    #[serde(rename = "losses/policy_loss")]
+    pub policy_loss: f64,
+    /// Value loss.
+    #[serde(rename = "losses/value_loss")]
+    pub value_loss: f64,
+    /// Entropy of the policy.
+    #[serde(rename = "losses/entropy")]
+    pub entropy: f64,
+    /// Segmentation loss L_Seg (Eq. 14).
+    #[serde(rename = "losses/seg_loss")]
+    pub seg_loss: f64,
+    /// Motion-in-depth loss L_Dep (Eq. 19).
+    #[serde(rename = "losses/dep_loss")]
+    pub dep_loss: f64,
+    /// CleanRL's old KL estimator `mean(-log r)` (last minibatch).
+    #[serde(rename = "losses/old_approx_kl")]
+    pub old_approx_kl: f64,
+    /// CleanRL's KL estimator `mean((r - 1) - log r)` (last minibatch).
+    #[serde(rename = "losses/approx_kl")]
+    pub approx_kl: f64,
+    /// Fraction of clipped ratios (mean over minibatches).
+    #[serde(rename = "losses/clipfrac")]
+    pub clipfrac: f64,
+    /// Explained variance of the values on the rollout.
+    #[serde(rename = "losses/explained_variance")]
+    pub explained_variance: f64,
+    /// Gradient norm before clipping (mean over minibatches).
+    #[serde(rename = "losses/grad_norm")]
+    pub grad_norm: f64,
+    /// Environment steps per second over the iteration (rollout + update).
+    #[serde(rename = "charts/SPS")]
+    pub sps: f64,
+    /// Seconds spent collecting (environment + inference).
+    #[serde(rename = "time/rollout_s")]
+    pub rollout_s: f64,
+    /// Of which stepping the environments.
+    #[serde(rename = "time/env_s")]
+    pub env_s: f64,
+    /// Seconds spent in the update.
+    #[serde(rename = "time/update_s")]
+    pub update_s: f64,
+    /// Wall-clock seconds since the run started (including earlier runs it resumed).
+    #[serde(rename = "time/wall_s")]
+    pub wall_s: f64,
+}
+
+const COLUMNS: [&str; 21] = [
+    "iteration",
+    "global_step",
+    "charts/episodic_return",
+    "charts/episodic_length",
+    "charts/episodes",
+    "charts/learning_rate",
+    "losses/policy_loss",
+    "losses/value_loss",
+    "losses/entropy",
+    "losses/seg_loss",
+    "losses/dep_loss",
+    "losses/old_approx_kl",
+    "losses/approx_kl",
+    "losses/clipfrac",
+    "losses/explained_variance",
+    "losses/grad_norm",
+    "charts/SPS",
+    "time/rollout_s",
+    "time/env_s",
+    "time/update_s",
+    "time/wall_s",
+];
+
+impl IterationMetrics {
+    /// One CSV row in [`COLUMNS`] order (empty cells for missing episode statistics).
+    fn csv_row(&self) -> String {
+        let o = |v: Option<f64>| v.map(|x| x.to_string()).unwrap_or_default();
+        [
+            self.iteration.to_string(),
+            self.global_step.to_string(),
+            o(self.episodic_return),
+            o(self.episodic_length),
+            self.episodes.to_string(),
+            self.learning_rate.to_string(),
+            self.policy_loss.to_string(),
+            self.value_loss.to_string(),
+            self.entropy.to_string(),
+            self.seg_loss.to_string(),
+            self.dep_loss.to_string(),
+            self.old_approx_kl.to_string(),
+            self.approx_kl.to_string(),
+            self.clipfrac.to_string(),
+            self.explained_variance.to_string(),
+            self.grad_norm.to_string(),
+            self.sps.to_string(),
+            self.rollout_s.to_string(),
+            self.env_s.to_string(),
+            self.update_s.to_string(),
+            self.wall_s.to_string(),
+        ]
+        .join(",")
+    }
+}
+
+/// Appends metrics to `metrics.jsonl` and `metrics.csv` in a folder.
+#[derive(Debug)]
+pub struct MetricsLog {
+    jsonl: std::fs::File,
+    csv: std::fs::File,
+    dir: std::path::PathBuf,
+}
+
+impl MetricsLog {
+    /// Opens (creating, or appending to) the two files in `dir`.
+    pub fn open(dir: &Path) -> Result<Self> {
+        let io = |p: &Path| {
+            let p = p.display().to_string();
+            move |source| Error::Io { path: p, source }
+        };
+        std::fs::create_dir_all(dir).map_err(io(dir))?;
+        let open = |name: &str| {
+            let p = dir.join(name);
+            std::fs::OpenOptions::new()
+                .create(true)
+                .append(true)
+                .open(&p)
+                .map_err(io(&p))
+        };
+        let jsonl = open("metrics.jsonl")?;
+        let mut csv = open("metrics.csv")?;
+        if csv.metadata().map(|m| m.len() == 0).unwrap_or(true) {
+            writeln!(csv, "{}", COLUMNS.join(",")).map_err(io(&dir.join("metrics.csv")))?;
+        }
+        Ok(Self {
+            jsonl,
+            csv,
+            dir: dir.to_path_buf(),
+        })
+    }
+
+    /// Appends one iteration.
+    pub fn write(&mut self, m: &IterationMetrics) -> Result<()> {
+        let io = |source| Error::Io {
+            path: self.dir.display().to_string(),
+            source,
+        };
+        let line = serde_json::to_string(m).expect("metrics serialise");
+        writeln!(self.jsonl, "{line}").map_err(io)?;
+        writeln!(self.csv, "{}", m.csv_row()).map_err(io)?;
+        self.jsonl.flush().map_err(io)?;
+        self.csv.flush().map_err(io)
+    }
+}
+
+/// Reads a `metrics.jsonl` back.
+pub fn read_jsonl(path: &Path) -> Result<Vec<IterationMetrics>> {
+    let s = std::fs::read_to_string(path).map_err(|source| Error::Io {
+        path: path.display().to_string(),
+        source,
+    })?;
+    s.lines()
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| {
+            serde_json::from_str(l)
+                .map_err(|e| Error::Checkpoint(format!("{}: {e}", path.display())))
+        })
+        .collect()
+}

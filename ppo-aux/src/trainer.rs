@@ -1,0 +1,519 @@
+//! [`Trainer`] and [`PpoTrainer`]: Algorithm 1, collect T steps from N actors, GAE, K
+//! epochs of minibatches on L_Total (Eq. 20).
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::time::Instant;
+
+use candle_core::{Device, Tensor};
+use rand::SeedableRng;
+use rand::seq::SliceRandom;
+use rand_chacha::ChaCha8Rng;
+use rl_policy::checkpoint::{FORMAT, Sidecar, read_sidecar, read_tensors, write_tensors};
+use rl_policy::{BnMode, Policy, Sampling, write_obs_f32};
+use serde::{Deserialize, Serialize};
+
+use crate::buffer::RolloutBuffer;
+use crate::config::PpoConfig;
+use crate::error::{Error, Result};
+use crate::losses::{
+    approx_kl, clip_fraction, clipped_surrogate, explained_variance, motion_in_depth_loss,
+    normalise, segmentation_loss, value_loss,
+};
+use crate::metrics::IterationMetrics;
+use crate::optim::{Adam, clip_grad_norm};
+use crate::vec_env::{ObsSpec, VecEnv};
+
+/// An on-policy trainer: one call, one iteration.
+pub trait Trainer {
+    /// Collects a rollout from `env` and updates the policy.
+    fn iterate(&mut self, env: &mut dyn VecEnv) -> Result<IterationMetrics>;
+
+    /// Iterations done.
+    fn iteration(&self) -> usize;
+
+    /// Writes a checkpoint from which [`PpoTrainer::resume`] continues exactly.
+    fn save(&self, path: &Path) -> Result<()>;
+}
+
+/// What a checkpoint holds beside the tensors, under the sidecar's `extra.trainer`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainerState {
+    /// Iterations done.
+    pub iteration: usize,
+    /// Environment steps done.
+    pub global_step: u64,
+    /// Adam steps done.
+    pub adam_step: u64,
+    /// The RNG's seed (hex), stream and word position (decimal), for an exact restart.
+    pub rng: [String; 3],
+    /// Wall-clock seconds trained so far.
+    pub wall_s: f64,
+    /// The configuration of the run.
+    pub config: PpoConfig,
+}
+
+/// PPO with the auxiliary losses, over any [`Policy`].
+///
+/// Environments are reset (with a seed derived from the run seed and the iteration) at
+/// every iteration that is a multiple of `checkpoint_every`, so a run resumed from a
+/// checkpoint sees the same episodes as an uninterrupted one; the cut episodes' last steps
+/// were bootstrapped like any rollout end.
+#[derive(Debug)]
+pub struct PpoTrainer<P: Policy> {
+    /// Hyperparameters.
+    pub config: PpoConfig,
+    policy: P,
+    opt: Adam,
+    rng: ChaCha8Rng,
+    buffer: Option<RolloutBuffer>,
+    iteration: usize,
+    global_step: u64,
+    wall_s: f64,
+    cur_obs: Vec<u8>,
+    cur_masks: Vec<u8>,
+    cur_mid: Vec<f32>,
+    ep_return: Vec<f64>,
+    ep_len: Vec<usize>,
+}
+
+fn shape_err(spec: &ObsSpec, policy: &impl Policy) -> Error {
+    Error::Shape(format!(
+        "environment gives {}x{}x{}x{} observations and takes {} actions; the policy wants {:?} and {}",
+        spec.frames,
+        spec.channels,
+        spec.height,
+        spec.width,
+        spec.action_dim,
+        policy.input_shape(),
+        policy.action_dim()
+    ))
+}
+
+impl<P: Policy> PpoTrainer<P> {
+    /// A trainer at iteration 0 (the policy as given, Adam moments zero).
+    pub fn new(policy: P, config: PpoConfig) -> Result<Self> {
+        config.validate()?;
+        let opt = Adam::new(policy.named_vars(), config.learning_rate, config.adam_eps)?;
+        let rng = ChaCha8Rng::seed_from_u64(config.seed ^ 0x5eed_0f_99_0a_u64);
+        Ok(Self {
+            config,
+            policy,
+            opt,
+            rng,
+            buffer: None,
+            iteration: 0,
+            global_step: 0,
+            wall_s: 0.0,
+            cur_obs: Vec::new(),
+            cur_masks: Vec::new(),
+            cur_mid: Vec::new(),
+            ep_return: Vec::new(),
+            ep_len: Vec::new(),
+        })
+    }
+
+    /// The policy being trained.
+    pub fn policy(&self) -> &P {
+        &self.policy
+    }
+
+    /// Environment steps done.
+    pub fn global_step(&self) -> u64 {
+        self.global_step
+    }
+
+    /// Continues from a checkpoint written by [`Trainer::save`]: `policy` must have the
+    /// checkpoint's architecture (its state is overwritten).
+    pub fn resume(policy: P, path: &Path) -> Result<Self> {
+        let sidecar = read_sidecar(path)?;
+        let state: TrainerState = serde_json::from_value(sidecar.extra["trainer"].clone())
+            .map_err(|e| Error::Checkpoint(format!("{}: no trainer state: {e}", path.display())))?;
+        if sidecar.architecture != policy.architecture() {
+            return Err(Error::Checkpoint(format!(
+                "{}: architecture {} does not match the policy's {}",
+                path.display(),
+                sidecar.architecture,
+                policy.architecture()
+            )));
+        }
+        let tensors = read_tensors(path, policy.device())?;
+        policy.load_state(&tensors)?;
+        let mut t = Self::new(policy, state.config.clone())?;
+        t.opt.load_state(&tensors, state.adam_step)?;
+        let bad = |what: &str| Error::Checkpoint(format!("{}: bad rng {what}", path.display()));
+        let seed_bytes: Vec<u8> = (0..32)
+            .map(|i| u8::from_str_radix(state.rng[0].get(2 * i..2 * i + 2).unwrap_or("zz"), 16))
+            .collect::<std::result::Result<_, _>>()
+            .map_err(|_| bad("seed"))?;
+        let mut seed = [0u8; 32];
+        seed.copy_from_slice(&seed_bytes);
+        let mut rng = ChaCha8Rng::from_seed(seed);
+        rng.set_stream(state.rng[1].parse().map_err(|_| bad("stream"))?);
+        rng.set_word_pos(state.rng[2].parse().map_err(|_| bad("position"))?);
+        t.rng = rng;
+        t.iteration = state.iteration;
+        t.global_step = state.global_step;
+        t.wall_s = state.wall_s;
+        Ok(t)
+    }
+
+    fn check_spec(&self, spec: &ObsSpec) -> Result<()> {
+        let (f, c, h, w) = self.policy.input_shape();
+        if (spec.frames, spec.channels, spec.height, spec.width) != (f, c, h, w)
+            || spec.action_dim != self.policy.action_dim()
+        {
+            return Err(shape_err(spec, &self.policy));
+        }
+        Ok(())
+    }
+
+    fn obs_tensor(&self, bytes: &[u8], n: usize) -> Result<Tensor> {
+        Ok(rl_policy::obs_to_tensor(
+            bytes,
+            n,
+            self.policy.input_shape(),
+            self.policy.device(),
+        )?)
+    }
+
+    fn reset_envs(&mut self, env: &mut dyn VecEnv) -> Result<()> {
+        let seed = self
+            .config
+            .seed
+            .wrapping_mul(0x9E37_79B9_7F4A_7C15)
+            .wrapping_add((self.iteration as u64) << 24);
+        let st = env.reset(seed)?;
+        self.cur_obs = st.obs.to_vec();
+        self.cur_masks = st.masks.to_vec();
+        self.cur_mid = st.log_motion_in_depth.to_vec();
+        let n = env.num_envs();
+        self.ep_return = vec![0.0; n];
+        self.ep_len = vec![0; n];
+        Ok(())
+    }
+
+    /// Collects `num_steps` from every actor into the buffer; returns the finished
+    /// episodes' (return, length) and the seconds spent in the environment.
+    fn collect(&mut self, env: &mut dyn VecEnv) -> Result<(Vec<(f64, usize)>, f64)> {
+        let spec = env.spec();
+        let n = env.num_envs();
+        let t_len = self.config.num_steps;
+        let mut buf = match self.buffer.take() {
+            Some(b) if b.num_envs == n && b.num_steps == t_len && b.spec == spec => b,
+            _ => RolloutBuffer::new(t_len, n, spec),
+        };
+        let (ol, ml, dl, ad) = (
+            spec.obs_len(),
+            spec.mask_len(),
+            spec.depth_label_len(),
+            spec.action_dim,
+        );
+        let mut episodes = Vec::new();
+        let mut env_s = 0.0;
+        for t in 0..t_len {
+            let row = t * n;
+            buf.obs[row * ol..(row + n) * ol].copy_from_slice(&self.cur_obs);
+            buf.masks[row * ml..(row + n) * ml].copy_from_slice(&self.cur_masks);
+            buf.log_mid[row * dl..(row + n) * dl].copy_from_slice(&self.cur_mid);
+            let obs = self.obs_tensor(&self.cur_obs, n)?;
+            let acted = self.policy.act(&obs, Sampling::Stochastic, &mut self.rng)?;
+            if t > 0 {
+                for i in 0..n {
+                    let prev = (t - 1) * n + i;
+                    if !buf.ended[prev] {
+                        buf.next_values[prev] = acted.value[i];
+                    }
+                }
+            }
+            buf.actions[row * ad..(row + n) * ad].copy_from_slice(&acted.raw);
+            buf.log_probs[row..row + n].copy_from_slice(&acted.log_prob);
+            buf.values[row..row + n].copy_from_slice(&acted.value);
+            let t0 = Instant::now();
+            let st = env.step(&acted.actions)?;
+            env_s += t0.elapsed().as_secs_f64();
+            let mut truncated = Vec::new();
+            for i in 0..n {
+                let r = st.rewards[i];
+                if !r.is_finite() {
+                    return Err(Error::NonFinite {
+                        what: format!("reward from environment {i}"),
+                        iteration: self.iteration,
+                    });
+                }
+                buf.rewards[row + i] = r;
+                buf.terminated[row + i] = st.terminated[i];
+                let ended = st.terminated[i] || st.truncated[i];
+                buf.ended[row + i] = ended;
+                buf.next_values[row + i] = 0.0;
+                self.ep_return[i] += r as f64;
+                self.ep_len[i] += 1;
+                if ended {
+                    episodes.push((self.ep_return[i], self.ep_len[i]));
+                    self.ep_return[i] = 0.0;
+                    self.ep_len[i] = 0;
+                    if !st.terminated[i] {
+                        truncated.push(i);
+                    }
+                }
+            }
+            // Truncated episodes bootstrap from their final observation.
+            if !truncated.is_empty() {
+                let mut bytes = Vec::with_capacity(truncated.len() * ol);
+                for &i in &truncated {
+                    bytes.extend_from_slice(&st.final_obs[i * ol..(i + 1) * ol]);
+                }
+                let v: Vec<f32> = self
+                    .policy
+                    .forward(&self.obs_tensor(&bytes, truncated.len())?, BnMode::Eval)?
+                    .value
+                    .to_vec1()?;
+                for (k, &i) in truncated.iter().enumerate() {
+                    buf.next_values[row + i] = v[k];
+                }
+            }
+            self.cur_obs.copy_from_slice(st.obs);
+            self.cur_masks.copy_from_slice(st.masks);
+            self.cur_mid.copy_from_slice(st.log_motion_in_depth);
+        }
+        // Bootstrap the rollout's end.
+        let v: Vec<f32> = self
+            .policy
+            .forward(&self.obs_tensor(&self.cur_obs, n)?, BnMode::Eval)?
+            .value
+            .to_vec1()?;
+        for i in 0..n {
+            let last = (t_len - 1) * n + i;
+            if !buf.ended[last] {
+                buf.next_values[last] = v[i];
+            }
+        }
+        self.global_step += (t_len * n) as u64;
+        self.buffer = Some(buf);
+        Ok((episodes, env_s))
+    }
+
+    /// K epochs over the buffer; returns the averaged loss figures.
+    fn update(&mut self) -> Result<IterationMetrics> {
+        let cfg = self.config.clone();
+        let buf = self.buffer.as_ref().expect("collect before update");
+        let (n, t_len) = (buf.num_envs, buf.num_steps);
+        let spec = buf.spec;
+        let shape = self.policy.input_shape();
+        let (ol, ml, dl, ad) = (
+            spec.obs_len(),
+            spec.mask_len(),
+            spec.depth_label_len(),
+            spec.action_dim,
+        );
+        let dev: Device = self.policy.device().clone();
+        let chunk = cfg.chunk_len;
+        let mut chunks: Vec<(usize, usize)> = (0..n)
+            .flat_map(|i| (0..t_len).step_by(chunk).map(move |t| (i, t)))
+            .collect();
+        let per_mb = (cfg.minibatch_size / chunk).max(1);
+        let bn = if cfg.bn_train_in_update {
+            BnMode::Train
+        } else {
+            BnMode::Eval
+        };
+        let mut m = IterationMetrics::default();
+        let mut count = 0usize;
+        let mut obs_f = Vec::new();
+        'epochs: for _ in 0..cfg.update_epochs {
+            chunks.shuffle(&mut self.rng);
+            for mb in chunks.chunks(per_mb) {
+                let rows: Vec<usize> = mb
+                    .iter()
+                    .flat_map(|&(i, t0)| (t0..t0 + chunk).map(move |t| t * n + i))
+                    .collect();
+                let b = rows.len();
+                obs_f.resize(b * ol, 0.0);
+                let mut masks = Vec::with_capacity(b * ml);
+                let mut mid = Vec::with_capacity(b * dl);
+                let mut acts = Vec::with_capacity(b * ad);
+                let (mut old_lp, mut old_v, mut adv, mut ret) = (
+                    Vec::with_capacity(b),
+                    Vec::with_capacity(b),
+                    Vec::with_capacity(b),
+                    Vec::with_capacity(b),
+                );
+                for (k, &r) in rows.iter().enumerate() {
+                    write_obs_f32(
+                        &mut obs_f[k * ol..(k + 1) * ol],
+                        &buf.obs[r * ol..(r + 1) * ol],
+                        shape,
+                    );
+                    masks.extend(buf.masks[r * ml..(r + 1) * ml].iter().map(|&x| x as f32));
+                    mid.extend_from_slice(&buf.log_mid[r * dl..(r + 1) * dl]);
+                    acts.extend_from_slice(&buf.actions[r * ad..(r + 1) * ad]);
+                    old_lp.push(buf.log_probs[r]);
+                    old_v.push(buf.values[r]);
+                    adv.push(buf.advantages[r]);
+                    ret.push(buf.returns[r]);
+                }
+                if cfg.norm_adv {
+                    adv = normalise(&adv);
+                }
+                let (f, c, h, w) = shape;
+                let obs = Tensor::from_slice(&obs_f, (b, f, c, h, w), &dev)?;
+                let actions = Tensor::from_vec(acts, (b, ad), &dev)?;
+                let old_lp_t = Tensor::from_slice(&old_lp, b, &dev)?;
+                let ev = self.policy.evaluate(&obs, &actions, bn)?;
+                let log_ratio: Vec<f32> = (&ev.log_prob - &old_lp_t)?.to_vec1()?;
+                let pg = clipped_surrogate(
+                    &ev.log_prob,
+                    &old_lp_t,
+                    &Tensor::from_vec(adv, b, &dev)?,
+                    cfg.clip_coef,
+                )?;
+                let vl = value_loss(
+                    &ev.value,
+                    &Tensor::from_vec(old_v, b, &dev)?,
+                    &Tensor::from_vec(ret, b, &dev)?,
+                    cfg.clip_vloss.then_some(cfg.clip_coef),
+                )?;
+                let ent = ev.entropy.mean_all()?;
+                let mut total = ((&pg + (&vl * cfg.vf_coef)?)? - (&ent * cfg.ent_coef)?)?;
+                let mut seg_v = 0.0;
+                if let (true, Some(z)) = (cfg.aux_seg, ev.output.z.as_ref()) {
+                    let masks =
+                        Tensor::from_vec(masks, (b, spec.frames, spec.height, spec.width), &dev)?;
+                    let seg = segmentation_loss(z, &masks)?;
+                    seg_v = seg.to_scalar::<f32>()? as f64;
+                    total = (total + (seg * cfg.seg_coef)?)?;
+                }
+                let mut dep_v = 0.0;
+                if let (true, Some(wmap)) = (cfg.aux_dep, ev.output.w.as_ref()) {
+                    let (lh, lw) = spec.depth_label;
+                    let dep =
+                        motion_in_depth_loss(wmap, &Tensor::from_vec(mid, (b, lh, lw), &dev)?)?;
+                    dep_v = dep.to_scalar::<f32>()? as f64;
+                    total = (total + (dep * cfg.dep_coef)?)?;
+                }
+                let total_v = total.to_scalar::<f32>()?;
+                if !total_v.is_finite() {
+                    return Err(Error::NonFinite {
+                        what: "total loss".into(),
+                        iteration: self.iteration,
+                    });
+                }
+                let mut grads = total.backward()?;
+                let gn = match cfg.max_grad_norm {
+                    Some(mx) => clip_grad_norm(&mut grads, self.policy.named_vars(), mx)?,
+                    None => crate::optim::grad_norm(&grads, self.policy.named_vars())?,
+                };
+                if !gn.is_finite() {
+                    return Err(Error::NonFinite {
+                        what: "gradient norm".into(),
+                        iteration: self.iteration,
+                    });
+                }
+                self.opt.step(&grads)?;
+                let (kl, old_kl) = approx_kl(&log_ratio);
+                m.policy_loss += pg.to_scalar::<f32>()? as f64;
+                m.value_loss += vl.to_scalar::<f32>()? as f64;
+                m.entropy += ent.to_scalar::<f32>()? as f64;
+                m.seg_loss += seg_v;
+                m.dep_loss += dep_v;
+                m.clipfrac += clip_fraction(&log_ratio, cfg.clip_coef);
+                m.grad_norm += gn;
+                m.approx_kl = kl;
+                m.old_approx_kl = old_kl;
+                count += 1;
+                if cfg.target_kl.is_some_and(|t| kl > t) {
+                    break 'epochs;
+                }
+            }
+        }
+        let k = count.max(1) as f64;
+        for v in [
+            &mut m.policy_loss,
+            &mut m.value_loss,
+            &mut m.entropy,
+            &mut m.seg_loss,
+            &mut m.dep_loss,
+            &mut m.clipfrac,
+            &mut m.grad_norm,
+        ] {
+            *v /= k;
+        }
+        m.explained_variance = explained_variance(&buf.values, &buf.returns);
+        Ok(m)
+    }
+}
+
+fn rng_state(rng: &ChaCha8Rng) -> [String; 3] {
+    let seed: String = rng.get_seed().iter().map(|b| format!("{b:02x}")).collect();
+    [
+        seed,
+        rng.get_stream().to_string(),
+        rng.get_word_pos().to_string(),
+    ]
+}
+
+impl<P: Policy> Trainer for PpoTrainer<P> {
+    fn iterate(&mut self, env: &mut dyn VecEnv) -> Result<IterationMetrics> {
+        let start = Instant::now();
+        self.check_spec(&env.spec())?;
+        if self.iteration % self.config.checkpoint_every == 0 || self.cur_obs.is_empty() {
+            self.reset_envs(env)?;
+        }
+        if self.config.anneal_lr {
+            let frac = 1.0 - self.iteration as f64 / self.config.total_iterations as f64;
+            self.opt.lr = self.config.learning_rate * frac.max(0.0);
+        }
+        let (episodes, env_s) = self.collect(env)?;
+        let rollout_s = start.elapsed().as_secs_f64();
+        if let Some(buf) = self.buffer.as_mut() {
+            buf.compute_advantages(self.config.gamma, self.config.gae_lambda);
+        }
+        let t1 = Instant::now();
+        let mut m = self.update()?;
+        self.iteration += 1;
+        let total = start.elapsed().as_secs_f64();
+        self.wall_s += total;
+        m.iteration = self.iteration;
+        m.global_step = self.global_step;
+        m.episodes = episodes.len();
+        if !episodes.is_empty() {
+            let k = episodes.len() as f64;
+            m.episodic_return = Some(episodes.iter().map(|e| e.0).sum::<f64>() / k);
+            m.episodic_length = Some(episodes.iter().map(|e| e.1 as f64).sum::<f64>() / k);
+        }
+        m.learning_rate = self.opt.lr;
+        m.rollout_s = rollout_s;
+        m.env_s = env_s;
+        m.update_s = t1.elapsed().as_secs_f64();
+        m.sps = (self.config.num_steps * env.num_envs()) as f64 / total;
+        m.wall_s = self.wall_s;
+        Ok(m)
+    }
+
+    fn iteration(&self) -> usize {
+        self.iteration
+    }
+
+    fn save(&self, path: &Path) -> Result<()> {
+        let mut tensors: BTreeMap<String, Tensor> = self.policy.state_tensors();
+        tensors.extend(self.opt.state_tensors());
+        let state = TrainerState {
+            iteration: self.iteration,
+            global_step: self.global_step,
+            adam_step: self.opt.step,
+            rng: rng_state(&self.rng),
+            wall_s: self.wall_s,
+            config: self.config.clone(),
+        };
+        let sidecar = Sidecar {
+            format: FORMAT.into(),
+            architecture: self.policy.architecture(),
+            parameter_count: self.policy.parameter_count(),
+            step: self.global_step,
+            seed: self.config.seed,
+            extra: serde_json::json!({ "trainer": state }),
+        };
+        Ok(write_tensors(path, &tensors, &sidecar)?)
+    }
+}
