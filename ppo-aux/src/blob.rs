@@ -186,8 +186,7 @@ impl VecEnv for BlobEnv {
                 ),
             });
         }
-        for i in 0..self.envs.len() {
-            let a = actions[i];
+        for (i, &a) in actions.iter().enumerate() {
             if !a.is_finite() {
                 return Err(EnvError {
                     env: i,

@@ -160,10 +160,10 @@ impl PpoConfig {
                 return Err(bad(field, "must be at least 1"));
             }
         }
-        if self.num_steps % self.chunk_len != 0 {
+        if !self.num_steps.is_multiple_of(self.chunk_len) {
             return Err(bad("chunk_len", "must divide num_steps"));
         }
-        if self.minibatch_size % self.chunk_len != 0 {
+        if !self.minibatch_size.is_multiple_of(self.chunk_len) {
             return Err(bad("chunk_len", "must divide minibatch_size"));
         }
         Ok(())

@@ -107,7 +107,7 @@ mod tests {
         let mut next = values[1..].to_vec();
         next.push(0.7);
         let (a, _) = gae(&rewards, &values, &next, &[false; 4], &[false; 4], 0.9, 1.0);
-        let g0 = 1.0 + 0.9 * 0.5 + 0.81 * -1.0 + 0.729 * 2.0 + 0.6561 * 0.7;
+        let g0 = 1.0 + 0.9 * 0.5 + -0.81 + 0.729 * 2.0 + 0.6561 * 0.7;
         assert!((a[0] as f64 - (g0 - 0.3)).abs() < 1e-5);
     }
 }

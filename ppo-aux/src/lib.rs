@@ -5,7 +5,7 @@
 //! - [`vec_env`]: the [`VecEnv`] trait that environments implement for the trainer.
 //! - [`config`]: [`PpoConfig`], Table 1's hyperparameters and the open choices.
 //! - [`trainer`]: the [`Trainer`] trait and [`PpoTrainer`] (Algorithm 1).
-//! - [`buffer`]: [`RolloutBuffer`].
+//! - [`buffer`]: the [`RolloutBuffer`].
 //! - [`gae`]: generalised advantage estimation (Eq. 6).
 //! - [`losses`]: clipped surrogate (Eq. 5), value loss, L_Seg (Eq. 14), L_Dep (Eq. 19),
 //!   approximate KL, clip fraction, explained variance.

@@ -83,7 +83,7 @@ pub fn train(
         let it = m.iteration;
         on_iteration(&m);
         all.push(m);
-        if it % opts.checkpoint_every.max(1) == 0 || it == opts.total_iterations {
+        if it.is_multiple_of(opts.checkpoint_every.max(1)) || it == opts.total_iterations {
             trainer.save(&checkpoint_path(&opts.out_dir, it))?;
         }
     }

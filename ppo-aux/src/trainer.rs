@@ -96,7 +96,7 @@ impl<P: Policy> PpoTrainer<P> {
     pub fn new(policy: P, config: PpoConfig) -> Result<Self> {
         config.validate()?;
         let opt = Adam::new(policy.named_vars(), config.learning_rate, config.adam_eps)?;
-        let rng = ChaCha8Rng::seed_from_u64(config.seed ^ 0x5eed_0f_99_0a_u64);
+        let rng = ChaCha8Rng::seed_from_u64(config.seed ^ 0x005e_ed0f_990a_u64);
         Ok(Self {
             config,
             policy,
@@ -283,10 +283,10 @@ impl<P: Policy> PpoTrainer<P> {
             .forward(&self.obs_tensor(&self.cur_obs, n)?, BnMode::Eval)?
             .value
             .to_vec1()?;
-        for i in 0..n {
+        for (i, &vi) in v.iter().enumerate() {
             let last = (t_len - 1) * n + i;
             if !buf.ended[last] {
-                buf.next_values[last] = v[i];
+                buf.next_values[last] = vi;
             }
         }
         self.global_step += (t_len * n) as u64;
@@ -457,7 +457,7 @@ impl<P: Policy> Trainer for PpoTrainer<P> {
     fn iterate(&mut self, env: &mut dyn VecEnv) -> Result<IterationMetrics> {
         let start = Instant::now();
         self.check_spec(&env.spec())?;
-        if self.iteration % self.config.checkpoint_every == 0 || self.cur_obs.is_empty() {
+        if self.iteration.is_multiple_of(self.config.checkpoint_every) || self.cur_obs.is_empty() {
             self.reset_envs(env)?;
         }
         if self.config.anneal_lr {
