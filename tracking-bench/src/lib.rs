@@ -11,6 +11,7 @@
 //! - [`oracle`]: the oracle controller;
 //! - [`rollout`]: episodes, metrics and recordings.
 
+pub mod baselines;
 pub mod env;
 pub mod error;
 pub mod labels;

@@ -1,0 +1,179 @@
+//! [`ThreeStageController`]: tracker box -> high-level PID -> the low-level `quad-pid`
+//! cascade (the environment's), the paper's three-stage baseline (Fig. 7).
+
+use glam::{Quat, Vec3};
+use serde::{Deserialize, Serialize};
+
+use super::tracker::{ImageView, Rect, Tracker};
+use crate::env::TrackingEnv;
+use crate::rollout::HighLevel;
+
+/// Gains of the high-level PID (the oracle's, chosen on the training scenario; see
+/// [`crate::OracleGains`]), applied to the distance and bearing estimated from the box.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ThreeStageGains {
+    /// Forward speed per metre of estimated distance error, 1/s.
+    pub kp_rho: f64,
+    /// Forward speed per metre per second of its rate.
+    pub kd_rho: f64,
+    /// Yaw rate per radian of estimated bearing, 1/s.
+    pub kp_phi: f64,
+    /// Weight of the box-height term: `rho_0 (h_0 / h - 1)` metres of distance error.
+    pub size_weight: f64,
+    /// Weight of the box-row term: the change, since initialisation, of the ground
+    /// distance at the box's bottom edge seen through the (level) tilted camera.
+    pub row_weight: f64,
+}
+
+impl Default for ThreeStageGains {
+    fn default() -> Self {
+        Self {
+            kp_rho: 1.2,
+            kd_rho: 0.6,
+            kp_phi: 1.5,
+            size_weight: 1.0,
+            row_weight: 1.0,
+        }
+    }
+}
+
+/// A passive tracker with a high-level PID on its box.
+///
+/// The forward command comes from two distance cues. The box height relative to its
+/// height at initialisation (`size_weight`): the target at `rho_0 h_0 / h`. Trackers
+/// without scale estimation (OpenCV's KCF and MIL, and these) keep the initial size, so
+/// this term is then zero; the second cue (`row_weight`) carries the distance: with the
+/// camera tilted down, a receding target's feet rise in the image, and the ground point
+/// under the box's bottom edge moves away. The yaw command is the bearing of the box
+/// centre, `atan((W/2 - u) / f)`. When the tracker reports the target lost, the
+/// controller hovers (zero commands) for the rest of the episode.
+pub struct ThreeStageController<T: Tracker> {
+    /// The tracker.
+    pub tracker: T,
+    /// Gains.
+    pub gains: ThreeStageGains,
+    rho_0: f64,
+    init: Option<(Rect, f64)>,
+    prev_err: Option<f64>,
+    lost: bool,
+    c_fb: f64,
+    c_yaw: f64,
+    dt: f64,
+    /// Boxes of the episode so far (`None` where lost), for recordings and scoring.
+    pub boxes: Vec<Option<Rect>>,
+}
+
+impl<T: Tracker> std::fmt::Debug for ThreeStageController<T> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ThreeStageController")
+            .field("tracker", &self.tracker.name())
+            .field("gains", &self.gains)
+            .field("lost", &self.lost)
+            .finish()
+    }
+}
+
+impl<T: Tracker> ThreeStageController<T> {
+    /// A controller for a scenario's limits.
+    pub fn new(tracker: T, scenario: &crate::Scenario, gains: ThreeStageGains) -> Self {
+        Self {
+            tracker,
+            gains,
+            rho_0: scenario.start_distance,
+            init: None,
+            prev_err: None,
+            lost: true,
+            c_fb: scenario.c_fb,
+            c_yaw: scenario.c_yaw,
+            dt: scenario.control_period,
+            boxes: Vec::new(),
+        }
+    }
+
+    /// Whether the tracker has lost the target.
+    pub fn is_lost(&self) -> bool {
+        self.lost
+    }
+
+    /// Horizontal ground distance seen at pixel row `v` (box bottom) of the centre column
+    /// from a level camera at altitude `alt`, m (`None` above the horizon).
+    fn ground_distance(env: &TrackingEnv, v: f64, alt: f64) -> Option<f64> {
+        let cam = env.camera_model();
+        let pose = cam.pose(Vec3::new(0.0, 0.0, alt as f32), Quat::IDENTITY);
+        let w = cam.config.width as f32;
+        let (o, d) = cam.pixel_ray(&pose, 0.5 * w, v as f32);
+        (d.z < -1e-6).then(|| {
+            let t = -o.z / d.z;
+            ((o.x + t * d.x).powi(2) + (o.y + t * d.y).powi(2)).sqrt() as f64
+        })
+    }
+
+    fn view(env: &TrackingEnv) -> ImageView<'_> {
+        let f = env.frame();
+        ImageView {
+            width: f.width as usize,
+            height: f.height as usize,
+            rgb: &f.rgb,
+        }
+    }
+}
+
+impl<T: Tracker> HighLevel for ThreeStageController<T> {
+    fn reset(&mut self, env: &TrackingEnv) {
+        self.prev_err = None;
+        self.boxes.clear();
+        self.init = None;
+        self.lost = true;
+        // Initialised with the true box of the first frame (from the mask).
+        if let Some(b) = env.frame().bbox {
+            let r = Rect::from(b);
+            if self.tracker.init(Self::view(env), r).is_ok() {
+                let alt = env.info().altitude;
+                let g0 = Self::ground_distance(env, r.y + r.h, alt).unwrap_or(self.rho_0);
+                self.init = Some((r, g0));
+                self.lost = false;
+                self.boxes.push(Some(r));
+            }
+        }
+    }
+
+    fn act(&mut self, env: &TrackingEnv) -> Vec<f32> {
+        // The first call sees the frame the tracker was initialised on.
+        if env.info().step == 0 || self.lost {
+            if self.lost {
+                self.boxes.push(None);
+                return vec![0.0, 0.0];
+            }
+        } else {
+            match self.tracker.update(Self::view(env)) {
+                Some((r, _)) => self.boxes.push(Some(r)),
+                None => {
+                    self.lost = true;
+                    self.boxes.push(None);
+                    return vec![0.0, 0.0];
+                }
+            }
+        }
+        let Some((r0, g0)) = self.init else {
+            return vec![0.0, 0.0];
+        };
+        let r = self.boxes.last().copied().flatten().unwrap_or(r0);
+        let g = self.gains;
+        let alt = env.info().altitude;
+        let size_err = self.rho_0 * (r0.h / r.h - 1.0);
+        let row_err = Self::ground_distance(env, r.y + r.h, alt).map_or(0.0, |d| d - g0);
+        let err = g.size_weight * size_err + g.row_weight * row_err;
+        let rate = self.prev_err.map_or(0.0, |p| (err - p) / self.dt);
+        self.prev_err = Some(err);
+        let cam = env.camera_model();
+        let (u, _) = r.center();
+        let phi = ((0.5 * cam.config.width as f64 - u) / cam.focal as f64).atan();
+        let v_fb = g.kp_rho * err + g.kd_rho * rate;
+        let v_yaw = g.kp_phi * phi;
+        vec![
+            (v_fb / self.c_fb).clamp(-1.0, 1.0) as f32,
+            (v_yaw / self.c_yaw).clamp(-1.0, 1.0) as f32,
+        ]
+    }
+}

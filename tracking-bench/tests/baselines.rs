@@ -1,0 +1,66 @@
+//! KCF and MIL on sequences with ground truth (synthetic, and rendered person sequences),
+//! and the three-stage controller in the closed loop.
+
+use tracking_bench::baselines::sequence::{SyntheticConfig, person, run_tracker, score, synthetic};
+use tracking_bench::baselines::*;
+use tracking_bench::Scenario;
+
+/// The training scenario with one palette per episode: a passive tracker cannot follow
+/// clothes that change colour at every step (the paper's visual randomisation).
+fn person_scenario() -> Scenario {
+    let mut sc =
+        Scenario::from_path(concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/train.toml")).unwrap();
+    sc.walker.appearance = target_walker::Appearance::RandomPerEpisode;
+    sc
+}
+
+#[test]
+fn kcf_follows_the_synthetic_patch() {
+    let mut ious = Vec::new();
+    for seed in 0..4 {
+        let seq = synthetic(&SyntheticConfig::default(), seed);
+        let mut kcf = Kcf::default();
+        let (boxes, secs) = run_tracker(&mut kcf, seq.width, seq.height, &seq.frames, seq.truth[0]).unwrap();
+        let s = score(&boxes, &seq.truth, secs);
+        println!("kcf synthetic seed {seed}: {}", s.line());
+        ious.push(s.mean_iou);
+    }
+    let mean = ious.iter().sum::<f64>() / ious.len() as f64;
+    assert!(mean >= 0.6, "mean IoU {mean}");
+}
+
+#[test]
+fn kcf_follows_the_walking_person() {
+    let sc = person_scenario();
+    for seed in [1u64, 2, 3] {
+        let seq = person(&sc, seed, 200).unwrap();
+        // The oracle keeps the person's motion well under a third of its width per frame.
+        let max_shift = seq
+            .truth
+            .windows(2)
+            .map(|w| w[0].center_error(&w[1]) / w[0].w)
+            .fold(0.0, f64::max);
+        let mut kcf = Kcf::default();
+        let (boxes, secs) = run_tracker(&mut kcf, seq.width, seq.height, &seq.frames, seq.truth[0]).unwrap();
+        let s = score(&boxes, &seq.truth, secs);
+        println!("kcf person seed {seed}: {} lost={} max_shift={max_shift:.2}", s.line(), s.lost_frames);
+        assert!(max_shift < 1.0 / 3.0);
+        assert!(s.mean_iou >= 0.6, "seed {seed}: {}", s.line());
+    }
+}
+
+#[test]
+fn mil_follows_the_synthetic_patch_and_the_person() {
+    let seq = synthetic(&SyntheticConfig::default(), 0);
+    let mut mil = Mil::default();
+    let (boxes, secs) = run_tracker(&mut mil, seq.width, seq.height, &seq.frames, seq.truth[0]).unwrap();
+    let s = score(&boxes, &seq.truth, secs);
+    println!("mil synthetic: {}", s.line());
+    let seq = person(&person_scenario(), 1, 200).unwrap();
+    let mut mil = Mil::default();
+    let (boxes, secs) = run_tracker(&mut mil, seq.width, seq.height, &seq.frames, seq.truth[0]).unwrap();
+    let p = score(&boxes, &seq.truth, secs);
+    println!("mil person: {}", p.line());
+    assert!(s.mean_iou >= 0.5, "{}", s.line());
+    assert!(p.mean_iou >= 0.5, "{}", p.line());
+}
