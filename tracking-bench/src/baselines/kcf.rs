@@ -89,6 +89,8 @@ pub struct Kcf {
     spec_a: Vec<Complex32>,
     spec_b: Vec<Complex32>,
     acc: Vec<Complex32>,
+    // Index of the frequency -k for each k.
+    mirror: Vec<u32>,
     small: Vec<u8>,
     small_dims: (usize, usize),
 }
@@ -124,6 +126,7 @@ impl Kcf {
             spec_a: Vec::new(),
             spec_b: Vec::new(),
             acc: Vec::new(),
+            mirror: Vec::new(),
             small: Vec::new(),
             small_dims: (0, 0),
         }
@@ -158,14 +161,21 @@ impl Kcf {
         }
     }
 
-    /// Grey and colour-names features of the window at `roi`, times the cosine window.
+    /// Grey and colour-names features of the window at `roi`, times the cosine window
+    /// (the colour names channel-major: ten planes of `w * h`).
     fn extract(img: ImageView<'_>, roi: (f64, f64), size: (usize, usize), hann: &[f32], gray: &mut [f32], cn: &mut [f32]) {
         let table = color_names::table();
         let (x0, y0) = (roi.0.round() as isize, roi.1.round() as isize);
         let (w, h) = size;
+        let n = w * h;
+        let (iw, ih) = (img.width as isize, img.height as isize);
+        // Border replication: clamped source columns, computed once per window.
+        let cols: Vec<usize> = (0..w).map(|x| (x0 + x as isize).clamp(0, iw - 1) as usize).collect();
         for y in 0..h {
-            for x in 0..w {
-                let p = img.pixel_clamped(x0 + x as isize, y0 + y as isize);
+            let sy = (y0 + y as isize).clamp(0, ih - 1) as usize;
+            let src_row = &img.rgb[sy * img.width * 3..(sy + 1) * img.width * 3];
+            for (x, &sx) in cols.iter().enumerate() {
+                let p = [src_row[sx * 3], src_row[sx * 3 + 1], src_row[sx * 3 + 2]];
                 let i = y * w + x;
                 let win = hann[i];
                 // OpenCV's grey conversion (BT.601), then /255 - 0.5.
@@ -173,7 +183,7 @@ impl Kcf {
                 gray[i] = g * win;
                 let row = &table[color_names::index(p) * 10..][..10];
                 for d in 0..10 {
-                    cn[i * 10 + d] = row[d] * win;
+                    cn[d * n + i] = row[d] * win;
                 }
             }
         }
@@ -184,29 +194,16 @@ impl Kcf {
     /// their low-rank part into the stored covariance.
     fn update_projection(&mut self, first: bool) {
         let n = self.size.0 * self.size.1;
-        let mut mean = [0f64; 10];
-        for i in 0..n {
-            for d in 0..10 {
-                mean[d] += self.z_cn[i * 10 + d] as f64;
-            }
-        }
-        for m in mean.iter_mut() {
-            *m /= n as f64;
-        }
+        let plane = |d: usize| &self.z_cn[d * n..(d + 1) * n];
+        let mean: [f64; 10] = std::array::from_fn(|d| sum8(plane(d)) / n as f64);
         let mut cov = [0f64; 100];
-        for i in 0..n {
-            let v: [f64; 10] = std::array::from_fn(|d| self.z_cn[i * 10 + d] as f64 - mean[d]);
-            for a in 0..10 {
-                for b in a..10 {
-                    cov[a * 10 + b] += v[a] * v[b];
-                }
-            }
-        }
         let denom = (n as f64 - 1.0).max(1.0);
         for a in 0..10 {
             for b in a..10 {
-                cov[a * 10 + b] /= denom;
-                cov[b * 10 + a] = cov[a * 10 + b];
+                // sum (x_a - m_a)(x_b - m_b) = sum x_a x_b - n m_a m_b
+                let c = (dot8(plane(a), plane(b)) - n as f64 * mean[a] * mean[b]) / denom;
+                cov[a * 10 + b] = c;
+                cov[b * 10 + a] = c;
             }
         }
         let r = self.params.pca_learning_rate as f64;
@@ -215,11 +212,16 @@ impl Kcf {
         } else {
             std::array::from_fn(|i| (1.0 - r) * self.cov[i] + r * cov[i])
         };
-        let (vals, vecs) = jacobi_eigen(blended);
+        let k = self.params.compressed_size;
+        let (vals, vecs) = if first || self.proj.len() != 10 * k {
+            jacobi_eigen(blended)
+        } else {
+            // The covariance moves slowly: refine the previous dominant subspace.
+            subspace_iteration(&blended, &self.proj, k)
+        };
         // Descending eigenvalues.
         let mut order: Vec<usize> = (0..10).collect();
         order.sort_by(|&a, &b| vals[b].total_cmp(&vals[a]));
-        let k = self.params.compressed_size;
         self.proj.resize(10 * k, 0.0);
         let mut low = [0f64; 100];
         for (j, &o) in order.iter().take(k).enumerate() {
@@ -245,37 +247,76 @@ impl Kcf {
         out[..n].copy_from_slice(gray);
         for j in 0..k {
             let plane = &mut out[(1 + j) * n..(2 + j) * n];
-            for (i, o) in plane.iter_mut().enumerate() {
-                let row = &cn[i * 10..i * 10 + 10];
-                let mut s = 0.0;
-                for d in 0..10 {
-                    s += row[d] * self.proj[d * k + j];
+            plane.iter_mut().for_each(|o| *o = 0.0);
+            for d in 0..10 {
+                let p = self.proj[d * k + j];
+                for (o, x) in plane.iter_mut().zip(&cn[d * n..(d + 1) * n]) {
+                    *o += p * x;
                 }
-                *o = s;
             }
         }
     }
 
-    /// The Gaussian kernel correlation `k^{xz}` of two multi-channel feature maps,
+    /// The Gaussian kernel correlation `k^{xz}` of two multi-channel feature maps (`same`:
+    /// `z` is `x`),
     /// transformed: `exp(-max(0, |x|^2 + |z|^2 - 2 F^-1(sum_c conj(X_c) Z_c)) / (sigma^2 N))`
     /// (TPAMI 2015 Eq. 31), written into `self.spec_b` in the Fourier domain.
-    fn kernel_correlation(&mut self, x: &[f32], z: &[f32]) {
-        let n = self.size.0 * self.size.1;
+    fn kernel_correlation(&mut self, x: &[f32], z: &[f32], same: bool) {
+        let (cols, rows) = self.size;
+        let n = cols * rows;
         let ch = self.channels();
         let fft = self.fft.as_mut().expect("initialised");
-        let xx: f32 = x.iter().map(|v| v * v).sum();
-        let zz: f32 = z.iter().map(|v| v * v).sum();
+        let xx = dot8(x, x) as f32;
+        let zz = if same { xx } else { dot8(z, z) as f32 };
         self.acc.iter_mut().for_each(|v| *v = Complex32::default());
-        for c in 0..ch {
-            for i in 0..n {
-                self.spec_a[i] = Complex32::new(x[c * n + i], 0.0);
-                self.spec_b[i] = Complex32::new(z[c * n + i], 0.0);
+        // Two real signals share one complex transform: with B = F(a + i b),
+        // A[k] = (B[k] + conj B[-k]) / 2 and B'[k] = (B[k] - conj B[-k]) / 2i, so
+        // |A|^2 + |B'|^2 = (|B[k]|^2 + |B[-k]|^2) / 2.
+        let mirror = &self.mirror;
+        let mut c = 0;
+        while c < ch {
+            let first = &x[c * n..(c + 1) * n];
+            let second: Option<&[f32]> = if same {
+                (c + 1 < ch).then(|| &x[(c + 1) * n..(c + 2) * n])
+            } else {
+                Some(&z[c * n..(c + 1) * n])
+            };
+            match second {
+                Some(s) => {
+                    for ((o, &a), &b) in self.spec_a.iter_mut().zip(first).zip(s) {
+                        *o = Complex32::new(a, b);
+                    }
+                }
+                None => {
+                    for (o, &a) in self.spec_a.iter_mut().zip(first) {
+                        *o = Complex32::new(a, 0.0);
+                    }
+                }
             }
             fft.forward(&mut self.spec_a);
-            fft.forward(&mut self.spec_b);
-            for i in 0..n {
-                self.acc[i] += self.spec_a[i].conj() * self.spec_b[i];
+            let spec = &self.spec_a;
+            match (same, second.is_some()) {
+                (true, true) => {
+                    for (k, acc) in self.acc.iter_mut().enumerate() {
+                        let (b, bm) = (spec[k], spec[mirror[k] as usize]);
+                        acc.re += 0.5 * (b.norm_sqr() + bm.norm_sqr());
+                    }
+                }
+                (true, false) => {
+                    for (acc, b) in self.acc.iter_mut().zip(spec) {
+                        acc.re += b.norm_sqr();
+                    }
+                }
+                (false, _) => {
+                    for (k, acc) in self.acc.iter_mut().enumerate() {
+                        let (b, bm) = (spec[k], spec[mirror[k] as usize].conj());
+                        let a1 = (b + bm) * 0.5;
+                        let a2 = (b - bm) * Complex32::new(0.0, -0.5);
+                        *acc += a1.conj() * a2;
+                    }
+                }
             }
+            c += if same && second.is_some() { 2 } else { 1 };
         }
         fft.inverse(&mut self.acc);
         let inv = 1.0 / (self.params.sigma * self.params.sigma * (n * ch) as f32);
@@ -289,7 +330,7 @@ impl Kcf {
     /// Trains on the compressed features in `self.xc` and blends the model.
     fn train(&mut self, first: bool) {
         let xc = std::mem::take(&mut self.xc);
-        self.kernel_correlation(&xc, &xc);
+        self.kernel_correlation(&xc, &xc, true);
         self.xc = xc;
         let lambda = self.params.lambda;
         let eta = if first { 1.0 } else { self.params.interp_factor };
@@ -381,6 +422,12 @@ impl Tracker for Kcf {
         self.spec_a = vec![zero; n];
         self.spec_b = vec![zero; n];
         self.acc = vec![zero; n];
+        self.mirror = (0..n)
+            .map(|k| {
+                let (ky, kx) = (k / size.0, k % size.0);
+                (((size.1 - ky) % size.1) * size.0 + (size.0 - kx) % size.0) as u32
+            })
+            .collect();
         self.num = vec![zero; n];
         self.den = vec![zero; n];
         self.learn(frame, true);
@@ -405,7 +452,7 @@ impl Tracker for Kcf {
         self.compress(&self.z_gray, &self.z_cn, &mut zc);
         self.x_gray = gray;
         self.x_cn = cn;
-        self.kernel_correlation(&zc, &xc);
+        self.kernel_correlation(&zc, &xc, false);
         self.xc = xc;
         self.zc = zc;
         // Response = F^-1(alpha-hat * k-hat^{zx}).
@@ -445,6 +492,51 @@ impl Tracker for Kcf {
     }
 }
 
+/// The top `k` eigenpairs of a symmetric 10x10 matrix by orthogonal (subspace) iteration
+/// from the columns of `start` (`10 x k`, row-major): eigenvalues in the first `k` slots
+/// (the rest 0 or below), eigenvectors as the first `k` columns.
+fn subspace_iteration(a: &[f64; 100], start: &[f32], k: usize) -> ([f64; 10], [f64; 100]) {
+    let mut q = [0f64; 100];
+    for d in 0..10 {
+        for j in 0..k {
+            q[d * 10 + j] = start[d * k + j] as f64;
+        }
+    }
+    let orthonormalise = |q: &mut [f64; 100]| {
+        for j in 0..k {
+            for i in 0..j {
+                let dot: f64 = (0..10).map(|d| q[d * 10 + j] * q[d * 10 + i]).sum();
+                for d in 0..10 {
+                    q[d * 10 + j] -= dot * q[d * 10 + i];
+                }
+            }
+            let norm = (0..10).map(|d| q[d * 10 + j].powi(2)).sum::<f64>().sqrt().max(1e-300);
+            for d in 0..10 {
+                q[d * 10 + j] /= norm;
+            }
+        }
+    };
+    orthonormalise(&mut q);
+    for _ in 0..30 {
+        let mut z = [0f64; 100];
+        for r in 0..10 {
+            for j in 0..k {
+                z[r * 10 + j] = (0..10).map(|c| a[r * 10 + c] * q[c * 10 + j]).sum();
+            }
+        }
+        orthonormalise(&mut z);
+        q = z;
+    }
+    let mut vals = [f64::NEG_INFINITY; 10];
+    for (j, v) in vals.iter_mut().enumerate().take(k) {
+        // Rayleigh quotient.
+        *v = (0..10)
+            .map(|r| q[r * 10 + j] * (0..10).map(|c| a[r * 10 + c] * q[c * 10 + j]).sum::<f64>())
+            .sum();
+    }
+    (vals, q)
+}
+
 /// Eigen-decomposition of a symmetric 10x10 matrix by cyclic Jacobi rotations: the
 /// eigenvalues and the eigenvectors as columns (row-major).
 fn jacobi_eigen(mut a: [f64; 100]) -> ([f64; 10], [f64; 100]) {
@@ -458,7 +550,8 @@ fn jacobi_eigen(mut a: [f64; 100]) -> ([f64; 10], [f64; 100]) {
             .flat_map(|p| (0..N).filter(move |&q| q != p).map(move |q| (p, q)))
             .map(|(p, q)| a[p * N + q] * a[p * N + q])
             .sum();
-        if off < 1e-30 {
+        let diag: f64 = (0..N).map(|i| a[i * N + i] * a[i * N + i]).sum();
+        if off <= 1e-24 * diag || off < 1e-300 {
             break;
         }
         for p in 0..N {
@@ -519,4 +612,30 @@ mod tests {
         let trace: f64 = vals.iter().sum();
         assert!((trace - 55.0).abs() < 1e-9);
     }
+}
+
+/// Sum of a slice with eight accumulators (vectorises), in f64.
+fn sum8(a: &[f32]) -> f64 {
+    let mut acc = [0f32; 8];
+    let chunks = a.chunks_exact(8);
+    let rest: f32 = chunks.remainder().iter().sum();
+    for c in chunks {
+        for k in 0..8 {
+            acc[k] += c[k];
+        }
+    }
+    acc.iter().map(|&v| v as f64).sum::<f64>() + rest as f64
+}
+
+/// Dot product with eight accumulators (vectorises).
+fn dot8(a: &[f32], b: &[f32]) -> f64 {
+    let mut acc = [0f32; 8];
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let rest: f32 = ca.remainder().iter().zip(cb.remainder()).map(|(x, y)| x * y).sum();
+    for (x, y) in ca.zip(cb) {
+        for k in 0..8 {
+            acc[k] += x[k] * y[k];
+        }
+    }
+    acc.iter().map(|&v| v as f64).sum::<f64>() + rest as f64
 }

@@ -21,11 +21,13 @@ pub struct MilParams {
     pub init_max_neg: usize,
     /// Radius of the search window in each new frame, pixels (OpenCV 25).
     pub search_window: f64,
-    /// Radius of the positive samples when updating, pixels (OpenCV 4).
+    /// Radius of the positive samples of `MODE_TRACK_POS` (OpenCV 4; like OpenCV's
+    /// `TrackerMIL`, which samples in the `MODE_INIT_*` modes after each detection too,
+    /// this tracker does not use it).
     pub track_in_radius: f64,
-    /// Most positive samples when updating (OpenCV 100000: all).
+    /// Most positive samples of `MODE_TRACK_POS` (OpenCV 100000; unused, as above).
     pub track_max_pos: usize,
-    /// Negative samples when updating (OpenCV 65).
+    /// Negative samples of `MODE_TRACK_NEG` (OpenCV 65; unused, as above).
     pub track_max_neg: usize,
     /// Haar-like features in the pool (OpenCV 250).
     pub num_features: usize,
@@ -64,11 +66,13 @@ struct HaarRect {
     weight: f32,
 }
 
-/// Online Gaussian stump: class-conditional Gaussians of one feature.
+/// Online Gaussian stump: class-conditional Gaussians of one feature (OpenCV's
+/// `ClfOnlineStump`: the mean blended first, the variance then blended with the mean
+/// squared deviation from the new mean).
 #[derive(Debug, Clone, Copy)]
 struct Stump {
     mu: [f32; 2],
-    sigma: [f32; 2],
+    var: [f32; 2],
     trained: bool,
 }
 
@@ -80,13 +84,14 @@ impl Stump {
             }
             let n = xs.len() as f32;
             let m = xs.iter().sum::<f32>() / n;
-            let s = (xs.iter().map(|x| (x - m) * (x - m)).sum::<f32>() / n).sqrt().max(1e-6);
             if self.trained {
                 self.mu[k] = lr * self.mu[k] + (1.0 - lr) * m;
-                self.sigma[k] = lr * self.sigma[k] + (1.0 - lr) * s;
+                let mu = self.mu[k];
+                let msd = xs.iter().map(|x| (x - mu) * (x - mu)).sum::<f32>() / n;
+                self.var[k] = lr * self.var[k] + (1.0 - lr) * msd;
             } else {
                 self.mu[k] = m;
-                self.sigma[k] = s;
+                self.var[k] = xs.iter().map(|x| (x - m) * (x - m)).sum::<f32>() / n + 1e-9;
             }
         }
         self.trained = true;
@@ -96,8 +101,8 @@ impl Stump {
     #[inline]
     fn classify(&self, x: f32) -> f32 {
         let l = |k: usize| {
-            let z = (x - self.mu[k]) / self.sigma[k];
-            -0.5 * z * z - self.sigma[k].ln()
+            let d = x - self.mu[k];
+            -d * d / (2.0 * self.var[k] + f32::MIN_POSITIVE) - 0.5 * self.var[k].ln()
         };
         l(1) - l(0)
     }
@@ -258,9 +263,12 @@ impl Mil {
                 // Positive bag: p = 1 - prod(1 - sigma(H + h)) = 1 - exp(-sum softplus(H + h)).
                 let s: f32 = self.h_pos.iter().zip(&pv[f * np..(f + 1) * np]).map(|(h, v)| softplus(h + v)).sum();
                 let p_bag = 1.0 - (-s).exp();
-                let mut nll = -(p_bag + 1e-5).ln();
-                // Negatives: -log(1 - sigma(H + h)) = softplus(H + h).
-                nll += self.h_neg.iter().zip(&nv[f * nn..(f + 1) * nn]).map(|(h, v)| softplus(h + v)).sum::<f32>();
+                let pos_nll = -(p_bag + 1e-5).ln();
+                // Negatives: -log(1 - sigma(H + h)) = softplus(H + h) (OpenCV adds 1e-5
+                // inside the log; immaterial except where it saturates).
+                let neg_nll: f32 = self.h_neg.iter().zip(&nv[f * nn..(f + 1) * nn]).map(|(h, v)| softplus(h + v)).sum();
+                // OpenCV weighs the two terms by their sample counts.
+                let nll = pos_nll / np.max(1) as f32 + neg_nll / nn.max(1) as f32;
                 if nll < best.0 {
                     best = (nll, f);
                 }
@@ -277,6 +285,18 @@ impl Mil {
         }
         self.pos_vals = pv;
         self.neg_vals = nv;
+    }
+
+    /// OpenCV's `TrackerSamplerCSC` in its `MODE_INIT_POS` and `MODE_INIT_NEG` modes,
+    /// which `TrackerMIL` uses both at initialisation and after every detection: all
+    /// corners within `init_in_radius` as positives, and `init_max_neg` random corners
+    /// from the annulus between `1.5 init_in_radius` and `2 search_window` as negatives.
+    fn training_samples(&mut self) -> (Vec<(usize, usize)>, Vec<(usize, usize)>) {
+        let p = self.params;
+        let c = self.corner();
+        let pos = self.sample(c, 0.0, p.init_in_radius, usize::MAX);
+        let neg = self.sample(c, 1.5 * p.init_in_radius, 2.0 * p.search_window, p.init_max_neg);
+        (pos, neg)
     }
 
     fn corner(&self) -> (f64, f64) {
@@ -323,16 +343,13 @@ impl Tracker for Mil {
         self.stumps = vec![
             Stump {
                 mu: [0.0; 2],
-                sigma: [1.0; 2],
+                var: [1.0; 2],
                 trained: false,
             };
             self.params.num_features
         ];
         self.build_integral(&frame);
-        let c = self.corner();
-        let p = self.params;
-        let pos = self.sample(c, 0.0, p.init_in_radius, usize::MAX);
-        let neg = self.sample(c, 2.0 * p.init_in_radius, p.init_in_radius + p.search_window, p.init_max_neg);
+        let (pos, neg) = self.training_samples();
         self.learn(&pos, &neg);
         Ok(())
     }
@@ -361,9 +378,7 @@ impl Tracker for Mil {
         }
         self.target.x = best.1.0;
         self.target.y = best.1.1;
-        let c = self.corner();
-        let pos = self.sample(c, 0.0, p.track_in_radius, p.track_max_pos);
-        let neg = self.sample(c, 2.0 * p.track_in_radius, p.track_in_radius + p.search_window, p.track_max_neg);
+        let (pos, neg) = self.training_samples();
         self.learn(&pos, &neg);
         // Confidence: the boosted classifier's probability sigma(H) at the chosen patch.
         let conf = 1.0 / (1.0 + (-best.0 as f64).exp());

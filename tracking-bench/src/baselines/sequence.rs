@@ -77,22 +77,19 @@ fn value_noise(rng: &mut ChaCha8Rng, w: usize, h: usize, cell: usize) -> Vec<[f3
     out
 }
 
-/// A textured patch (a colourful checker with noise) drifting and bouncing over a
+/// A textured patch (saturated colour noise) drifting and bouncing over a
 /// smooth textured background, with a slow scale change. Deterministic in `seed`.
 pub fn synthetic(cfg: &SyntheticConfig, seed: u64) -> Sequence {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let n = cfg.size;
     let bg = value_noise(&mut rng, n, n, 8);
+    // The patch: saturated value noise (cell 4 of 32), not periodic, so that a shift of
+    // the patch never looks like the patch.
     let tex_n = 32;
-    let a = [rng.random_range(0.6..1.0f32), rng.random_range(0.0..0.4), rng.random_range(0.2..0.8)];
-    let b = [rng.random_range(0.0..0.3f32), rng.random_range(0.5..1.0), rng.random_range(0.0..0.5)];
-    let tex: Vec<[f32; 3]> = (0..tex_n * tex_n)
-        .map(|i| {
-            let (x, y) = (i % tex_n, i / tex_n);
-            let base = if ((x / 8) + (y / 8)) % 2 == 0 { a } else { b };
-            let j = rng.random_range(-0.08..0.08f32);
-            [base[0] + j, base[1] + j, base[2] + j]
-        })
+    let noise = value_noise(&mut rng, tex_n, tex_n, 4);
+    let tex: Vec<[f32; 3]> = noise
+        .iter()
+        .map(|p| [1.6 * p[0] - 0.3, 1.6 * p[1] - 0.3, 1.6 * p[2] - 0.3])
         .collect();
     let (mut w, mut h) = cfg.patch;
     let mut cx = n as f64 / 2.0;
