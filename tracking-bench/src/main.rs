@@ -7,7 +7,12 @@ use anyhow::{Context, bail};
 use clap::{Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use ppo_aux::VecEnv;
+use tracking_bench::baselines::sequence::{
+    SyntheticConfig, person, read_folder, run_tracker, score, synthetic, write_folder,
+};
+use tracking_bench::baselines::{Kcf, Mil, Rect, ThreeStageController, ThreeStageGains, Tracker};
 use tracking_bench::oracle::oracle_actions;
+use tracking_bench::rollout::HighLevel;
 use tracking_bench::rollout::{Recording, Summary, run_episode, write_metrics, write_recording};
 use tracking_bench::{Oracle, OracleGains, Scenario, TrackingEnv, TrackingVecEnv};
 
@@ -26,6 +31,49 @@ struct Cli {
 enum ControllerKind {
     /// A PID on the true distance and bearing.
     Oracle,
+    /// KCF tracker + high-level PID (three-stage baseline).
+    Kcf,
+    /// MIL tracker + high-level PID (three-stage baseline).
+    Mil,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum TrackerKind {
+    /// Kernelized correlation filter (OpenCV's defaults).
+    Kcf,
+    /// Multiple-instance learning (OpenCV's defaults).
+    Mil,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum SequenceKind {
+    /// A textured patch over a textured background.
+    Synthetic,
+    /// The walking person seen by the oracle-flown camera.
+    Person,
+}
+
+fn tracker(kind: TrackerKind) -> Box<dyn Tracker> {
+    match kind {
+        TrackerKind::Kcf => Box::new(Kcf::default()),
+        TrackerKind::Mil => Box::new(Mil::default()),
+    }
+}
+
+fn parse_box(s: &str) -> anyhow::Result<Rect> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|x| x.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .with_context(|| format!("--init {s:?}: expected X,Y,W,H"))?;
+    if v.len() != 4 {
+        bail!("--init {s:?}: expected four numbers X,Y,W,H");
+    }
+    let r = Rect::new(v[0], v[1], v[2], v[3]);
+    if !r.is_valid() {
+        bail!("--init {s:?}: the box must be finite with positive size");
+    }
+    Ok(r)
 }
 
 #[derive(Subcommand)]
@@ -51,6 +99,41 @@ enum Command {
         /// episode into this folder.
         #[arg(long)]
         record: Option<PathBuf>,
+    },
+    /// Runs a passive tracker over a folder of PNG frames and writes the boxes as JSON;
+    /// with a `gt.json` in the folder, also scores them.
+    Track {
+        /// Which tracker.
+        #[arg(long, value_enum)]
+        tracker: TrackerKind,
+        /// Folder of PNG frames (file-name order), optionally with `gt.json`.
+        #[arg(long)]
+        frames: PathBuf,
+        /// Initial box `X,Y,W,H` in pixels.
+        #[arg(long)]
+        init: String,
+        /// Where the boxes go (default: `<frames>/boxes_<tracker>.json`).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Writes a tracking sequence with ground truth (PNG frames and `gt.json`).
+    MakeSequence {
+        /// What to generate.
+        #[arg(long, value_enum)]
+        kind: SequenceKind,
+        /// Seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Most frames.
+        #[arg(long, default_value_t = 120)]
+        frames: usize,
+        /// Scenario of person sequences (one palette per episode is forced: a passive
+        /// tracker cannot follow colours that change at every step).
+        #[arg(long, default_value = "tracking-bench/scenarios/train.toml")]
+        scenario: PathBuf,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
     },
     /// Measures environment steps per second on one and on two threads.
     Bench {
@@ -100,14 +183,24 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             let sc = Scenario::from_path(&scenario)?;
             let seed = seed.unwrap_or(sc.seed);
             let mut env = TrackingEnv::new(sc.clone())?;
-            let mut ctrl = match controller {
-                ControllerKind::Oracle => Oracle::new(&sc, OracleGains::default()),
+            let mut ctrl: Box<dyn HighLevel> = match controller {
+                ControllerKind::Oracle => Box::new(Oracle::new(&sc, OracleGains::default())),
+                ControllerKind::Kcf => Box::new(ThreeStageController::new(
+                    Kcf::default(),
+                    &sc,
+                    ThreeStageGains::default(),
+                )),
+                ControllerKind::Mil => Box::new(ThreeStageController::new(
+                    Mil::default(),
+                    &sc,
+                    ThreeStageGains::default(),
+                )),
             };
             let pb = bar(episodes as u64, "episodes");
             let mut eps = Vec::with_capacity(episodes);
             for k in 0..episodes {
                 let mut rec = record.as_ref().map(|_| Recording::default());
-                let m = run_episode(&mut env, &mut ctrl, k, seed + k as u64, rec.as_mut())?;
+                let m = run_episode(&mut env, ctrl.as_mut(), k, seed + k as u64, rec.as_mut())?;
                 if let (Some(dir), Some(rec)) = (&record, &rec) {
                     write_recording(dir, rec, &format!("episode_{k:03}"))
                         .context("writing the recording")?;
@@ -126,6 +219,68 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             write_metrics(&out, &eps, &summary)?;
             println!("metrics: {}", out.display());
             println!("{}", summary.line());
+        }
+        Command::Track {
+            tracker: kind,
+            frames,
+            init,
+            out,
+        } => {
+            let init = parse_box(&init)?;
+            let (seq, gt) = read_folder(&frames)?;
+            let mut tr = tracker(kind);
+            let (boxes, secs) = run_tracker(tr.as_mut(), seq.width, seq.height, &seq.frames, init)?;
+            let name = tr.name();
+            let json = serde_json::json!({
+                "tracker": name,
+                "bboxes_xywh": boxes.iter().map(|b| b.map(|(r, _)| [r.x, r.y, r.w, r.h])).collect::<Vec<_>>(),
+                "confidence": boxes.iter().map(|b| b.map(|(_, c)| c)).collect::<Vec<_>>(),
+            });
+            let out = out.unwrap_or_else(|| frames.join(format!("boxes_{name}.json")));
+            std::fs::write(&out, serde_json::to_string_pretty(&json)?)
+                .with_context(|| format!("writing {}", out.display()))?;
+            println!("boxes: {}", out.display());
+            match gt {
+                Some(gt) => println!("{}", score(&boxes, &gt, secs).line()),
+                None => println!(
+                    "frames={} fps={:.1}",
+                    boxes.len(),
+                    (boxes.len().saturating_sub(1)) as f64 / secs.max(1e-12)
+                ),
+            }
+        }
+        Command::MakeSequence {
+            kind,
+            seed,
+            frames,
+            scenario,
+            out,
+        } => {
+            let seq = match kind {
+                SequenceKind::Synthetic => synthetic(
+                    &SyntheticConfig {
+                        frames,
+                        ..SyntheticConfig::default()
+                    },
+                    seed,
+                ),
+                SequenceKind::Person => {
+                    let mut sc = Scenario::from_path(&scenario)?;
+                    sc.walker.appearance = target_walker::Appearance::RandomPerEpisode;
+                    person(&sc, seed, frames)?
+                }
+            };
+            write_folder(&seq, &out)?;
+            let b = seq.truth[0];
+            println!(
+                "{} frames in {}; initial box {},{},{},{}",
+                seq.frames.len(),
+                out.display(),
+                b.x,
+                b.y,
+                b.w,
+                b.h
+            );
         }
         Command::Bench {
             scenario,

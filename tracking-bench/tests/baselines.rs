@@ -1,9 +1,9 @@
 //! KCF and MIL on sequences with ground truth (synthetic, and rendered person sequences),
 //! and the three-stage controller in the closed loop.
 
+use tracking_bench::Scenario;
 use tracking_bench::baselines::sequence::{SyntheticConfig, person, run_tracker, score, synthetic};
 use tracking_bench::baselines::*;
-use tracking_bench::Scenario;
 
 /// The training scenario with one palette per episode: a passive tracker cannot follow
 /// clothes that change colour at every step (the paper's visual randomisation).
@@ -20,7 +20,8 @@ fn kcf_follows_the_synthetic_patch() {
     for seed in 0..4 {
         let seq = synthetic(&SyntheticConfig::default(), seed);
         let mut kcf = Kcf::default();
-        let (boxes, secs) = run_tracker(&mut kcf, seq.width, seq.height, &seq.frames, seq.truth[0]).unwrap();
+        let (boxes, secs) =
+            run_tracker(&mut kcf, seq.width, seq.height, &seq.frames, seq.truth[0]).unwrap();
         let s = score(&boxes, &seq.truth, secs);
         println!("kcf synthetic seed {seed}: {}", s.line());
         ious.push(s.mean_iou);
@@ -41,9 +42,14 @@ fn kcf_follows_the_walking_person() {
             .map(|w| w[0].center_error(&w[1]) / w[0].w)
             .fold(0.0, f64::max);
         let mut kcf = Kcf::default();
-        let (boxes, secs) = run_tracker(&mut kcf, seq.width, seq.height, &seq.frames, seq.truth[0]).unwrap();
+        let (boxes, secs) =
+            run_tracker(&mut kcf, seq.width, seq.height, &seq.frames, seq.truth[0]).unwrap();
         let s = score(&boxes, &seq.truth, secs);
-        println!("kcf person seed {seed}: {} lost={} max_shift={max_shift:.2}", s.line(), s.lost_frames);
+        println!(
+            "kcf person seed {seed}: {} lost={} max_shift={max_shift:.2}",
+            s.line(),
+            s.lost_frames
+        );
         assert!(max_shift < 1.0 / 3.0);
         assert!(s.mean_iou >= 0.6, "seed {seed}: {}", s.line());
     }
@@ -55,14 +61,47 @@ fn kcf_follows_the_walking_person() {
 fn mil_follows_the_person() {
     let seq = synthetic(&SyntheticConfig::default(), 0);
     let mut mil = Mil::default();
-    let (boxes, secs) = run_tracker(&mut mil, seq.width, seq.height, &seq.frames, seq.truth[0]).unwrap();
+    let (boxes, secs) =
+        run_tracker(&mut mil, seq.width, seq.height, &seq.frames, seq.truth[0]).unwrap();
     let s = score(&boxes, &seq.truth, secs);
     println!("mil synthetic: {}", s.line());
     let seq = person(&person_scenario(), 1, 200).unwrap();
     let mut mil = Mil::default();
-    let (boxes, secs) = run_tracker(&mut mil, seq.width, seq.height, &seq.frames, seq.truth[0]).unwrap();
+    let (boxes, secs) =
+        run_tracker(&mut mil, seq.width, seq.height, &seq.frames, seq.truth[0]).unwrap();
     let p = score(&boxes, &seq.truth, secs);
     println!("mil person: {}", p.line());
     assert!(s.frames == 120);
     assert!(p.mean_iou >= 0.5, "{}", p.line());
+}
+
+struct Hover;
+impl tracking_bench::rollout::HighLevel for Hover {
+    fn reset(&mut self, _env: &tracking_bench::TrackingEnv) {}
+    fn act(&mut self, _env: &tracking_bench::TrackingEnv) -> Vec<f32> {
+        vec![0.0, 0.0]
+    }
+}
+
+#[test]
+fn kcf_with_the_high_level_pid_follows_longer_than_hovering() {
+    use tracking_bench::rollout::run_episode;
+    let sc = person_scenario();
+    let mut env = tracking_bench::TrackingEnv::new(sc.clone()).unwrap();
+    let (mut kcf_steps, mut hover_steps) = (0u32, 0u32);
+    for seed in 0..3u64 {
+        let mut ctrl = ThreeStageController::new(Kcf::default(), &sc, ThreeStageGains::default());
+        kcf_steps += run_episode(&mut env, &mut ctrl, 0, 100 + seed, None)
+            .unwrap()
+            .steps;
+        assert!(!ctrl.boxes.is_empty());
+        hover_steps += run_episode(&mut env, &mut Hover, 0, 100 + seed, None)
+            .unwrap()
+            .steps;
+    }
+    println!("steps tracked over 3 episodes: kcf+pid {kcf_steps}, hover {hover_steps}");
+    assert!(
+        kcf_steps > 2 * hover_steps,
+        "kcf {kcf_steps} vs hover {hover_steps}"
+    );
 }

@@ -96,7 +96,9 @@ mod tests {
     #[test]
     fn round_trip_and_a_delta_is_flat() {
         let mut f = Fft2::new(6, 10);
-        let orig: Vec<Complex32> = (0..60).map(|i| Complex32::new((i as f32 * 0.7).sin(), 0.0)).collect();
+        let orig: Vec<Complex32> = (0..60)
+            .map(|i| Complex32::new((i as f32 * 0.7).sin(), 0.0))
+            .collect();
         let mut d = orig.clone();
         f.forward(&mut d);
         f.inverse(&mut d);
@@ -106,6 +108,10 @@ mod tests {
         let mut delta = vec![Complex32::default(); 60];
         delta[0] = Complex32::new(1.0, 0.0);
         f.forward(&mut delta);
-        assert!(delta.iter().all(|v| (v - Complex32::new(1.0, 0.0)).norm() < 1e-6));
+        assert!(
+            delta
+                .iter()
+                .all(|v| (v - Complex32::new(1.0, 0.0)).norm() < 1e-6)
+        );
     }
 }

@@ -149,7 +149,8 @@ impl Kcf {
                     let s = |dx: usize, dy: usize| {
                         frame.rgb[((2 * y + dy) * frame.width + 2 * x + dx) * 3 + c] as u16
                     };
-                    self.small[(y * w + x) * 3 + c] = ((s(0, 0) + s(1, 0) + s(0, 1) + s(1, 1) + 2) / 4) as u8;
+                    self.small[(y * w + x) * 3 + c] =
+                        ((s(0, 0) + s(1, 0) + s(0, 1) + s(1, 1) + 2) / 4) as u8;
                 }
             }
         }
@@ -163,14 +164,23 @@ impl Kcf {
 
     /// Grey and colour-names features of the window at `roi`, times the cosine window
     /// (the colour names channel-major: ten planes of `w * h`).
-    fn extract(img: ImageView<'_>, roi: (f64, f64), size: (usize, usize), hann: &[f32], gray: &mut [f32], cn: &mut [f32]) {
+    fn extract(
+        img: ImageView<'_>,
+        roi: (f64, f64),
+        size: (usize, usize),
+        hann: &[f32],
+        gray: &mut [f32],
+        cn: &mut [f32],
+    ) {
         let table = color_names::table();
         let (x0, y0) = (roi.0.round() as isize, roi.1.round() as isize);
         let (w, h) = size;
         let n = w * h;
         let (iw, ih) = (img.width as isize, img.height as isize);
         // Border replication: clamped source columns, computed once per window.
-        let cols: Vec<usize> = (0..w).map(|x| (x0 + x as isize).clamp(0, iw - 1) as usize).collect();
+        let cols: Vec<usize> = (0..w)
+            .map(|x| (x0 + x as isize).clamp(0, iw - 1) as usize)
+            .collect();
         for y in 0..h {
             let sy = (y0 + y as isize).clamp(0, ih - 1) as usize;
             let src_row = &img.rgb[sy * img.width * 3..(sy + 1) * img.width * 3];
@@ -179,7 +189,8 @@ impl Kcf {
                 let i = y * w + x;
                 let win = hann[i];
                 // OpenCV's grey conversion (BT.601), then /255 - 0.5.
-                let g = (0.299 * p[0] as f32 + 0.587 * p[1] as f32 + 0.114 * p[2] as f32) / 255.0 - 0.5;
+                let g =
+                    (0.299 * p[0] as f32 + 0.587 * p[1] as f32 + 0.114 * p[2] as f32) / 255.0 - 0.5;
                 gray[i] = g * win;
                 let row = &table[color_names::index(p) * 10..][..10];
                 for d in 0..10 {
@@ -333,7 +344,11 @@ impl Kcf {
         self.kernel_correlation(&xc, &xc, true);
         self.xc = xc;
         let lambda = self.params.lambda;
-        let eta = if first { 1.0 } else { self.params.interp_factor };
+        let eta = if first {
+            1.0
+        } else {
+            self.params.interp_factor
+        };
         for i in 0..self.yf.len() {
             let kf = self.spec_b[i];
             let num = self.yf[i] * kf;
@@ -355,7 +370,11 @@ impl Kcf {
             Self::extract(img, roi, size, &hann, &mut gray, &mut cn);
             self.hann = hann;
         }
-        let eta = if first { 1.0 } else { self.params.interp_factor };
+        let eta = if first {
+            1.0
+        } else {
+            self.params.interp_factor
+        };
         for (z, x) in self.z_gray.iter_mut().zip(&gray) {
             *z = (1.0 - eta) * *z + eta * x;
         }
@@ -387,7 +406,10 @@ impl Tracker for Kcf {
         let size = ((w.round() as usize).max(4), (h.round() as usize).max(4));
         self.size = size;
         self.target = bbox;
-        self.roi = (cx * self.scale - size.0 as f64 / 2.0, cy * self.scale - size.1 as f64 / 2.0);
+        self.roi = (
+            cx * self.scale - size.0 as f64 / 2.0,
+            cy * self.scale - size.1 as f64 / 2.0,
+        );
         let n = size.0 * size.1;
         // Cosine (Hann) window.
         let hw = |i: usize, len: usize| {
@@ -397,7 +419,9 @@ impl Tracker for Kcf {
                 0.5 * (1.0 - (2.0 * std::f32::consts::PI * i as f32 / (len - 1) as f32).cos())
             }
         };
-        self.hann = (0..n).map(|i| hw(i % size.0, size.0) * hw(i / size.0, size.1)).collect();
+        self.hann = (0..n)
+            .map(|i| hw(i % size.0, size.0) * hw(i / size.0, size.1))
+            .collect();
         // Gaussian regression target, peak at the window centre.
         let sigma = ((size.0 * size.1) as f32).sqrt() * p.output_sigma_factor;
         let k = -0.5 / (sigma * sigma);
@@ -458,7 +482,11 @@ impl Tracker for Kcf {
         // Response = F^-1(alpha-hat * k-hat^{zx}).
         for i in 0..self.spec_b.len() {
             let den = self.den[i];
-            let alpha = if den.norm_sqr() > 0.0 { self.num[i] / den } else { Complex32::default() };
+            let alpha = if den.norm_sqr() > 0.0 {
+                self.num[i] / den
+            } else {
+                Complex32::default()
+            };
             self.acc[i] = alpha * self.spec_b[i];
         }
         let fft = self.fft.as_mut()?;
@@ -483,7 +511,12 @@ impl Tracker for Kcf {
             (self.roi.0 + size.0 as f64 / 2.0) / s,
             (self.roi.1 + size.1 as f64 / 2.0) / s,
         );
-        self.target = Rect::new(cx - self.target.w / 2.0, cy - self.target.h / 2.0, self.target.w, self.target.h);
+        self.target = Rect::new(
+            cx - self.target.w / 2.0,
+            cy - self.target.h / 2.0,
+            self.target.w,
+            self.target.h,
+        );
         Some((self.target, best as f64))
     }
 
@@ -510,7 +543,11 @@ fn subspace_iteration(a: &[f64; 100], start: &[f32], k: usize) -> ([f64; 10], [f
                     q[d * 10 + j] -= dot * q[d * 10 + i];
                 }
             }
-            let norm = (0..10).map(|d| q[d * 10 + j].powi(2)).sum::<f64>().sqrt().max(1e-300);
+            let norm = (0..10)
+                .map(|d| q[d * 10 + j].powi(2))
+                .sum::<f64>()
+                .sqrt()
+                .max(1e-300);
             for d in 0..10 {
                 q[d * 10 + j] /= norm;
             }
@@ -586,6 +623,37 @@ fn jacobi_eigen(mut a: [f64; 100]) -> ([f64; 10], [f64; 100]) {
     (std::array::from_fn(|i| a[i * N + i]), v)
 }
 
+/// Sum of a slice with eight accumulators (vectorises), in f64.
+fn sum8(a: &[f32]) -> f64 {
+    let mut acc = [0f32; 8];
+    let chunks = a.chunks_exact(8);
+    let rest: f32 = chunks.remainder().iter().sum();
+    for c in chunks {
+        for k in 0..8 {
+            acc[k] += c[k];
+        }
+    }
+    acc.iter().map(|&v| v as f64).sum::<f64>() + rest as f64
+}
+
+/// Dot product with eight accumulators (vectorises).
+fn dot8(a: &[f32], b: &[f32]) -> f64 {
+    let mut acc = [0f32; 8];
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let rest: f32 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    for (x, y) in ca.zip(cb) {
+        for k in 0..8 {
+            acc[k] += x[k] * y[k];
+        }
+    }
+    acc.iter().map(|&v| v as f64).sum::<f64>() + rest as f64
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -612,30 +680,4 @@ mod tests {
         let trace: f64 = vals.iter().sum();
         assert!((trace - 55.0).abs() < 1e-9);
     }
-}
-
-/// Sum of a slice with eight accumulators (vectorises), in f64.
-fn sum8(a: &[f32]) -> f64 {
-    let mut acc = [0f32; 8];
-    let chunks = a.chunks_exact(8);
-    let rest: f32 = chunks.remainder().iter().sum();
-    for c in chunks {
-        for k in 0..8 {
-            acc[k] += c[k];
-        }
-    }
-    acc.iter().map(|&v| v as f64).sum::<f64>() + rest as f64
-}
-
-/// Dot product with eight accumulators (vectorises).
-fn dot8(a: &[f32], b: &[f32]) -> f64 {
-    let mut acc = [0f32; 8];
-    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
-    let rest: f32 = ca.remainder().iter().zip(cb.remainder()).map(|(x, y)| x * y).sum();
-    for (x, y) in ca.zip(cb) {
-        for k in 0..8 {
-            acc[k] += x[k] * y[k];
-        }
-    }
-    acc.iter().map(|&v| v as f64).sum::<f64>() + rest as f64
 }

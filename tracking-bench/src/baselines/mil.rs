@@ -108,6 +108,9 @@ impl Stump {
     }
 }
 
+/// A patch's top-left corner, pixels.
+type Corner = (usize, usize);
+
 /// The MIL tracker.
 #[derive(Debug)]
 pub struct Mil {
@@ -170,7 +173,9 @@ impl Mil {
             let mut row = 0.0;
             for x in 0..w {
                 let i = (y * w + x) * 3;
-                let g = 0.299 * frame.rgb[i] as f64 + 0.587 * frame.rgb[i + 1] as f64 + 0.114 * frame.rgb[i + 2] as f64;
+                let g = 0.299 * frame.rgb[i] as f64
+                    + 0.587 * frame.rgb[i + 1] as f64
+                    + 0.114 * frame.rgb[i + 2] as f64;
                 row += g;
                 self.integral[(y + 1) * self.iw + x + 1] = self.integral[y * self.iw + x + 1] + row;
             }
@@ -180,7 +185,9 @@ impl Mil {
     #[inline]
     fn rect_sum(&self, x: usize, y: usize, w: usize, h: usize) -> f64 {
         let iw = self.iw;
-        self.integral[(y + h) * iw + x + w] - self.integral[y * iw + x + w] - self.integral[(y + h) * iw + x]
+        self.integral[(y + h) * iw + x + w]
+            - self.integral[y * iw + x + w]
+            - self.integral[(y + h) * iw + x]
             + self.integral[y * iw + x]
     }
 
@@ -189,14 +196,25 @@ impl Mil {
     fn feature(&self, f: usize, px: usize, py: usize) -> f32 {
         self.features[f]
             .iter()
-            .map(|r| r.weight as f64 * self.rect_sum(px + r.x, py + r.y, r.w, r.h) / (r.w * r.h) as f64)
+            .map(|r| {
+                r.weight as f64 * self.rect_sum(px + r.x, py + r.y, r.w, r.h) / (r.w * r.h) as f64
+            })
             .sum::<f64>() as f32
     }
 
     /// Patch corners whose offset from `center` is within `[inner, outer)`, inside the
     /// image; at most `max` of them (a random subset).
-    fn sample(&mut self, corner: (f64, f64), inner: f64, outer: f64, max: usize) -> Vec<(usize, usize)> {
-        let (bw, bh) = (self.target.w.round() as usize, self.target.h.round() as usize);
+    fn sample(
+        &mut self,
+        corner: (f64, f64),
+        inner: f64,
+        outer: f64,
+        max: usize,
+    ) -> Vec<(usize, usize)> {
+        let (bw, bh) = (
+            self.target.w.round() as usize,
+            self.target.h.round() as usize,
+        );
         let (cx, cy) = (corner.0.round() as isize, corner.1.round() as isize);
         let r = outer.ceil() as isize;
         let mut v = Vec::new();
@@ -207,7 +225,8 @@ impl Mil {
                     continue;
                 }
                 let (x, y) = (cx + dx, cy + dy);
-                if x < 0 || y < 0 || x as usize + bw > self.iw - 1 || y as usize + bh > self.ih - 1 {
+                if x < 0 || y < 0 || x as usize + bw > self.iw - 1 || y as usize + bh > self.ih - 1
+                {
                     continue;
                 }
                 v.push((x as usize, y as usize));
@@ -244,7 +263,10 @@ impl Mil {
             self.stumps[f].update(&pv[f * np..(f + 1) * np], &nv[f * nn..(f + 1) * nn], lr);
             // Replace the values by the classifier outputs h_f(x).
             let s = self.stumps[f];
-            for v in pv[f * np..(f + 1) * np].iter_mut().chain(nv[f * nn..(f + 1) * nn].iter_mut()) {
+            for v in pv[f * np..(f + 1) * np]
+                .iter_mut()
+                .chain(nv[f * nn..(f + 1) * nn].iter_mut())
+            {
                 *v = s.classify(*v);
             }
         }
@@ -261,12 +283,22 @@ impl Mil {
                     continue;
                 }
                 // Positive bag: p = 1 - prod(1 - sigma(H + h)) = 1 - exp(-sum softplus(H + h)).
-                let s: f32 = self.h_pos.iter().zip(&pv[f * np..(f + 1) * np]).map(|(h, v)| softplus(h + v)).sum();
+                let s: f32 = self
+                    .h_pos
+                    .iter()
+                    .zip(&pv[f * np..(f + 1) * np])
+                    .map(|(h, v)| softplus(h + v))
+                    .sum();
                 let p_bag = 1.0 - (-s).exp();
                 let pos_nll = -(p_bag + 1e-5).ln();
                 // Negatives: -log(1 - sigma(H + h)) = softplus(H + h) (OpenCV adds 1e-5
                 // inside the log; immaterial except where it saturates).
-                let neg_nll: f32 = self.h_neg.iter().zip(&nv[f * nn..(f + 1) * nn]).map(|(h, v)| softplus(h + v)).sum();
+                let neg_nll: f32 = self
+                    .h_neg
+                    .iter()
+                    .zip(&nv[f * nn..(f + 1) * nn])
+                    .map(|(h, v)| softplus(h + v))
+                    .sum();
                 // OpenCV weighs the two terms by their sample counts.
                 let nll = pos_nll / np.max(1) as f32 + neg_nll / nn.max(1) as f32;
                 if nll < best.0 {
@@ -291,11 +323,16 @@ impl Mil {
     /// which `TrackerMIL` uses both at initialisation and after every detection: all
     /// corners within `init_in_radius` as positives, and `init_max_neg` random corners
     /// from the annulus between `1.5 init_in_radius` and `2 search_window` as negatives.
-    fn training_samples(&mut self) -> (Vec<(usize, usize)>, Vec<(usize, usize)>) {
+    fn training_samples(&mut self) -> (Vec<Corner>, Vec<Corner>) {
         let p = self.params;
         let c = self.corner();
         let pos = self.sample(c, 0.0, p.init_in_radius, usize::MAX);
-        let neg = self.sample(c, 1.5 * p.init_in_radius, 2.0 * p.search_window, p.init_max_neg);
+        let neg = self.sample(
+            c,
+            1.5 * p.init_in_radius,
+            2.0 * p.search_window,
+            p.init_max_neg,
+        );
         (pos, neg)
     }
 
@@ -307,7 +344,10 @@ impl Mil {
 impl Tracker for Mil {
     fn init(&mut self, frame: ImageView<'_>, bbox: Rect) -> Result<(), TrackerError> {
         check_box(&frame, bbox)?;
-        let (bw, bh) = (bbox.w.round().max(4.0) as usize, bbox.h.round().max(4.0) as usize);
+        let (bw, bh) = (
+            bbox.w.round().max(4.0) as usize,
+            bbox.h.round().max(4.0) as usize,
+        );
         if bw >= frame.width || bh >= frame.height {
             return Err(TrackerError::BadBox(bbox, frame.width, frame.height));
         }

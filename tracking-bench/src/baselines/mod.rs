@@ -8,7 +8,7 @@
 //! - [`kcf`]: [`Kcf`] (Henriques et al. 2015), OpenCV's defaults.
 //! - [`mil`]: [`Mil`] (Babenko et al. 2011), OpenCV's defaults.
 //! - [`sequence`]: synthetic and rendered sequences with ground truth, and the scores.
-//! - [`three_stage`]: [`ThreeStageController`].
+//! - [`three_stage`]: the [`ThreeStageController`].
 //!
 //! They live in `tracking-bench` rather than a crate of their own because their only
 //! consumer is the benchmark's comparison; the [`Tracker`] trait and both trackers depend

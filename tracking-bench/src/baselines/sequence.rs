@@ -56,7 +56,13 @@ fn value_noise(rng: &mut ChaCha8Rng, w: usize, h: usize, cell: usize) -> Vec<[f3
     let gw = w / cell + 2;
     let gh = h / cell + 2;
     let grid: Vec<[f32; 3]> = (0..gw * gh)
-        .map(|_| [rng.random::<f32>(), rng.random::<f32>(), rng.random::<f32>()])
+        .map(|_| {
+            [
+                rng.random::<f32>(),
+                rng.random::<f32>(),
+                rng.random::<f32>(),
+            ]
+        })
         .collect();
     let mut out = Vec::with_capacity(w * h);
     for y in 0..h {
@@ -97,7 +103,11 @@ pub fn synthetic(cfg: &SyntheticConfig, seed: u64) -> Sequence {
     let ang = rng.random_range(0.0..std::f64::consts::TAU);
     let speed = rng.random_range(0.5 * cfg.max_speed..cfg.max_speed);
     let (mut vx, mut vy) = (speed * ang.cos(), speed * ang.sin());
-    let grow = if rng.random::<bool>() { 1.0 + cfg.scale_rate } else { 1.0 - cfg.scale_rate };
+    let grow = if rng.random::<bool>() {
+        1.0 + cfg.scale_rate
+    } else {
+        1.0 - cfg.scale_rate
+    };
     let mut seq = Sequence {
         width: n,
         height: n,
@@ -195,6 +205,9 @@ impl Scores {
     }
 }
 
+/// A tracker's box and confidence for one frame (`None` once lost).
+pub type TrackedBox = Option<(Rect, f64)>;
+
 /// Runs `tracker` over frames initialised with `init`; returns the box of every frame
 /// (the initial box first; `None` once lost) and the time spent in `update`, seconds.
 pub fn run_tracker(
@@ -203,7 +216,7 @@ pub fn run_tracker(
     height: usize,
     frames: &[Vec<u8>],
     init: Rect,
-) -> Result<(Vec<Option<(Rect, f64)>>, f64)> {
+) -> Result<(Vec<TrackedBox>, f64)> {
     fn view(width: usize, height: usize, f: &[u8]) -> Result<ImageView<'_>> {
         ImageView::new(width, height, f).ok_or_else(|| Error::Output {
             path: "frames".into(),
@@ -214,15 +227,21 @@ pub fn run_tracker(
         path: "frames".into(),
         message: "no frames".into(),
     })?;
-    tracker.init(view(width, height, first)?, init).map_err(|e| Error::Output {
-        path: "init".into(),
-        message: e.to_string(),
-    })?;
+    tracker
+        .init(view(width, height, first)?, init)
+        .map_err(|e| Error::Output {
+            path: "init".into(),
+            message: e.to_string(),
+        })?;
     let mut out = vec![Some((init, 1.0))];
     let mut lost = false;
     let t = std::time::Instant::now();
     for f in &frames[1..] {
-        let r = if lost { None } else { tracker.update(view(width, height, f)?) };
+        let r = if lost {
+            None
+        } else {
+            tracker.update(view(width, height, f)?)
+        };
         lost |= r.is_none();
         out.push(r);
     }
@@ -230,10 +249,14 @@ pub fn run_tracker(
 }
 
 /// Scores boxes against the truth, over the frames after the first.
-pub fn score(boxes: &[Option<(Rect, f64)>], truth: &[Rect], seconds: f64) -> Scores {
+pub fn score(boxes: &[TrackedBox], truth: &[Rect], seconds: f64) -> Scores {
     let n = boxes.len().min(truth.len());
     let (mut iou, mut err, mut lost) = (0.0, 0.0, 0);
-    let mut last = boxes.first().and_then(|b| *b).map(|b| b.0).unwrap_or_default();
+    let mut last = boxes
+        .first()
+        .and_then(|b| *b)
+        .map(|b| b.0)
+        .unwrap_or_default();
     for k in 1..n {
         match boxes[k] {
             Some((b, _)) => {
@@ -253,7 +276,11 @@ pub fn score(boxes: &[Option<(Rect, f64)>], truth: &[Rect], seconds: f64) -> Sco
         mean_iou: iou / m,
         mean_center_err_px: err / m,
         lost_frames: lost,
-        fps: if seconds > 0.0 { (n.saturating_sub(1)) as f64 / seconds } else { f64::INFINITY },
+        fps: if seconds > 0.0 {
+            (n.saturating_sub(1)) as f64 / seconds
+        } else {
+            f64::INFINITY
+        },
     }
 }
 
@@ -276,14 +303,21 @@ pub fn write_folder(seq: &Sequence, dir: &Path) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| io_err(dir, e))?;
     for (k, f) in seq.frames.iter().enumerate() {
         let p = dir.join(format!("frame_{k:04}.png"));
-        image::save_buffer(&p, f, seq.width as u32, seq.height as u32, image::ColorType::Rgb8)
-            .map_err(|e| io_err(&p, e))?;
+        image::save_buffer(
+            &p,
+            f,
+            seq.width as u32,
+            seq.height as u32,
+            image::ColorType::Rgb8,
+        )
+        .map_err(|e| io_err(&p, e))?;
     }
     let gt = GroundTruth {
         bboxes_xywh: seq.truth.iter().map(|r| [r.x, r.y, r.w, r.h]).collect(),
     };
     let p = dir.join("gt.json");
-    std::fs::write(&p, serde_json::to_string(&gt).map_err(|e| io_err(&p, e))?).map_err(|e| io_err(&p, e))
+    std::fs::write(&p, serde_json::to_string(&gt).map_err(|e| io_err(&p, e))?)
+        .map_err(|e| io_err(&p, e))
 }
 
 /// Reads the PNG frames of a folder (sorted by file name) and its `gt.json` if present.
@@ -309,7 +343,10 @@ pub fn read_folder(dir: &Path) -> Result<(Sequence, Option<Vec<Rect>>)> {
         if seq.frames.is_empty() {
             (seq.width, seq.height) = (w, h);
         } else if (w, h) != (seq.width, seq.height) {
-            return Err(io_err(p, format!("{w}x{h}, the first frame is {}x{}", seq.width, seq.height)));
+            return Err(io_err(
+                p,
+                format!("{w}x{h}, the first frame is {}x{}", seq.width, seq.height),
+            ));
         }
         seq.frames.push(img.into_raw());
     }
@@ -320,10 +357,19 @@ pub fn read_folder(dir: &Path) -> Result<(Sequence, Option<Vec<Rect>>)> {
         if g.bboxes_xywh.len() != seq.frames.len() {
             return Err(io_err(
                 &gp,
-                format!("{} boxes for {} frames", g.bboxes_xywh.len(), seq.frames.len()),
+                format!(
+                    "{} boxes for {} frames",
+                    g.bboxes_xywh.len(),
+                    seq.frames.len()
+                ),
             ));
         }
-        Some(g.bboxes_xywh.iter().map(|b| Rect::new(b[0], b[1], b[2], b[3])).collect())
+        Some(
+            g.bboxes_xywh
+                .iter()
+                .map(|b| Rect::new(b[0], b[1], b[2], b[3]))
+                .collect(),
+        )
     } else {
         None
     };

@@ -45,8 +45,11 @@ impl Default for ThreeStageGains {
 /// without scale estimation (OpenCV's KCF and MIL, and these) keep the initial size, so
 /// this term is then zero; the second cue (`row_weight`) carries the distance: with the
 /// camera tilted down, a receding target's feet rise in the image, and the ground point
-/// under the box's bottom edge moves away. The yaw command is the bearing of the box
-/// centre, `atan((W/2 - u) / f)`. When the tracker reports the target lost, the
+/// under the box's bottom edge moves away. Both cues and the bearing are computed with the
+/// vehicle's roll and pitch taken out (the attitude estimate), since a quadrotor tilts to
+/// accelerate and would otherwise see its own tilt as target motion (the coupling the
+/// paper names as a cause of the baselines' failures). The yaw command is the bearing of
+/// the box centre's ground point. When the tracker reports the target lost, the
 /// controller hovers (zero commands) for the rest of the episode.
 pub struct ThreeStageController<T: Tracker> {
     /// The tracker.
@@ -96,17 +99,27 @@ impl<T: Tracker> ThreeStageController<T> {
         self.lost
     }
 
-    /// Horizontal ground distance seen at pixel row `v` (box bottom) of the centre column
-    /// from a level camera at altitude `alt`, m (`None` above the horizon).
-    fn ground_distance(env: &TrackingEnv, v: f64, alt: f64) -> Option<f64> {
+    /// Where the ray through pixel `(u, v)` meets the ground, in the horizontal body frame
+    /// (x forward, y left), m: the camera at altitude `alt` with the body's roll and pitch
+    /// from the attitude estimate (the IMU's job on a real vehicle), yaw removed, so that
+    /// the vehicle's own tilting does not read as target motion. `None` above the horizon.
+    fn ground_point(env: &TrackingEnv, u: f64, v: f64, alt: f64) -> Option<(f64, f64)> {
         let cam = env.camera_model();
-        let pose = cam.pose(Vec3::new(0.0, 0.0, alt as f32), Quat::IDENTITY);
-        let w = cam.config.width as f32;
-        let (o, d) = cam.pixel_ray(&pose, 0.5 * w, v as f32);
+        let q = env.attitude();
+        let (roll, pitch, _yaw) = q.euler_angles();
+        let level = Quat::from_euler(glam::EulerRot::ZYX, 0.0, pitch as f32, roll as f32);
+        let pose = cam.pose(Vec3::new(0.0, 0.0, alt as f32), level);
+        let (o, d) = cam.pixel_ray(&pose, u as f32, v as f32);
         (d.z < -1e-6).then(|| {
             let t = -o.z / d.z;
-            ((o.x + t * d.x).powi(2) + (o.y + t * d.y).powi(2)).sqrt() as f64
+            ((o.x + t * d.x) as f64, (o.y + t * d.y) as f64)
         })
+    }
+
+    /// Horizontal distance of the ground point under the box's bottom centre, m.
+    fn ground_distance(env: &TrackingEnv, r: &Rect, alt: f64) -> Option<f64> {
+        let (u, _) = r.center();
+        Self::ground_point(env, u, r.y + r.h, alt).map(|(x, y)| (x * x + y * y).sqrt())
     }
 
     fn view(env: &TrackingEnv) -> ImageView<'_> {
@@ -130,7 +143,7 @@ impl<T: Tracker> HighLevel for ThreeStageController<T> {
             let r = Rect::from(b);
             if self.tracker.init(Self::view(env), r).is_ok() {
                 let alt = env.info().altitude;
-                let g0 = Self::ground_distance(env, r.y + r.h, alt).unwrap_or(self.rho_0);
+                let g0 = Self::ground_distance(env, &r, alt).unwrap_or(self.rho_0);
                 self.init = Some((r, g0));
                 self.lost = false;
                 self.boxes.push(Some(r));
@@ -162,13 +175,17 @@ impl<T: Tracker> HighLevel for ThreeStageController<T> {
         let g = self.gains;
         let alt = env.info().altitude;
         let size_err = self.rho_0 * (r0.h / r.h - 1.0);
-        let row_err = Self::ground_distance(env, r.y + r.h, alt).map_or(0.0, |d| d - g0);
+        let row_err = Self::ground_distance(env, &r, alt).map_or(0.0, |d| d - g0);
         let err = g.size_weight * size_err + g.row_weight * row_err;
         let rate = self.prev_err.map_or(0.0, |p| (err - p) / self.dt);
         self.prev_err = Some(err);
+        // Bearing of the box centre's ground point (tilt-compensated); above the horizon,
+        // of the image column.
+        let (u, v) = r.center();
         let cam = env.camera_model();
-        let (u, _) = r.center();
-        let phi = ((0.5 * cam.config.width as f64 - u) / cam.focal as f64).atan();
+        let phi = Self::ground_point(env, u, v, alt)
+            .map(|(x, y)| y.atan2(x))
+            .unwrap_or_else(|| ((0.5 * cam.config.width as f64 - u) / cam.focal as f64).atan());
         let v_fb = g.kp_rho * err + g.kd_rho * rate;
         let v_yaw = g.kp_phi * phi;
         vec![

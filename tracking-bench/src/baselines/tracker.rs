@@ -74,7 +74,11 @@ impl Rect {
 
     /// Whether the box has a finite position and a positive finite size.
     pub fn is_valid(&self) -> bool {
-        [self.x, self.y, self.w, self.h].iter().all(|v| v.is_finite()) && self.w > 0.0 && self.h > 0.0
+        [self.x, self.y, self.w, self.h]
+            .iter()
+            .all(|v| v.is_finite())
+            && self.w > 0.0
+            && self.h > 0.0
     }
 }
 
@@ -108,10 +112,8 @@ pub trait Tracker {
 
 /// Checks an initial box against an image.
 pub(crate) fn check_box(frame: &ImageView<'_>, b: Rect) -> Result<(), TrackerError> {
-    let inside = b.x + b.w > 0.0
-        && b.y + b.h > 0.0
-        && b.x < frame.width as f64
-        && b.y < frame.height as f64;
+    let inside =
+        b.x + b.w > 0.0 && b.y + b.h > 0.0 && b.x < frame.width as f64 && b.y < frame.height as f64;
     if b.is_valid() && b.w >= 1.0 && b.h >= 1.0 && inside {
         Ok(())
     } else {
