@@ -30,6 +30,12 @@ pub enum Error {
     /// Rendering failed.
     #[error(transparent)]
     Render(#[from] cam_render::Error),
+    /// Training failed (a NaN, a bad checkpoint, an environment error).
+    #[error(transparent)]
+    Training(#[from] ppo_aux::Error),
+    /// The network failed (a bad checkpoint, a shape mismatch).
+    #[error(transparent)]
+    Policy(#[from] rl_policy::Error),
     /// Writing results failed.
     #[error("cannot write {path}: {message}")]
     Output {

@@ -20,6 +20,7 @@ pub mod reward;
 pub mod rollout;
 pub mod scenario;
 pub mod spaces;
+pub mod train;
 pub mod vec_env;
 
 pub use env::{EndReason, Observation, Step, StepInfo, TrackingEnv};

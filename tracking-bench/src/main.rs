@@ -14,6 +14,7 @@ use tracking_bench::baselines::{Kcf, Mil, Rect, ThreeStageController, ThreeStage
 use tracking_bench::oracle::oracle_actions;
 use tracking_bench::rollout::HighLevel;
 use tracking_bench::rollout::{Recording, Summary, run_episode, write_metrics, write_recording};
+use tracking_bench::train::{LearnedController, TrainConfig, train};
 use tracking_bench::{Oracle, OracleGains, Scenario, TrackingEnv, TrackingVecEnv};
 
 #[derive(Parser)]
@@ -35,6 +36,8 @@ enum ControllerKind {
     Kcf,
     /// MIL tracker + high-level PID (three-stage baseline).
     Mil,
+    /// A trained network (`--model`), deterministic actions.
+    Learned,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -99,6 +102,21 @@ enum Command {
         /// episode into this folder.
         #[arg(long)]
         record: Option<PathBuf>,
+        /// Checkpoint of `--controller learned` (a `.safetensors` with its `.json`).
+        #[arg(long)]
+        model: Option<PathBuf>,
+    },
+    /// Trains the learned controller with PPO and the auxiliary losses.
+    Train {
+        /// Run configuration (TOML; `tracking-bench/configs/paper.toml` is Table 1).
+        #[arg(long, default_value = "tracking-bench/configs/paper.toml")]
+        config: PathBuf,
+        /// Output folder (metrics, checkpoints, learning curve).
+        #[arg(long, default_value = "runs/paper")]
+        out: PathBuf,
+        /// Continue from this checkpoint.
+        #[arg(long)]
+        resume: Option<PathBuf>,
     },
     /// Runs a passive tracker over a folder of PNG frames and writes the boxes as JSON;
     /// with a `gt.json` in the folder, also scores them.
@@ -179,6 +197,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             seed,
             out,
             record,
+            model,
         } => {
             let sc = Scenario::from_path(&scenario)?;
             let seed = seed.unwrap_or(sc.seed);
@@ -195,6 +214,12 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                     &sc,
                     ThreeStageGains::default(),
                 )),
+                ControllerKind::Learned => {
+                    let Some(m) = &model else {
+                        bail!("--controller learned needs --model CHECKPOINT");
+                    };
+                    Box::new(LearnedController::load(m)?)
+                }
             };
             let pb = bar(episodes as u64, "episodes");
             let mut eps = Vec::with_capacity(episodes);
@@ -248,6 +273,24 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                     (boxes.len().saturating_sub(1)) as f64 / secs.max(1e-12)
                 ),
             }
+        }
+        Command::Train {
+            config,
+            out,
+            resume,
+        } => {
+            let cfg = TrainConfig::from_path(&config)?;
+            let log = train(&cfg, &out, resume.as_deref(), true)?;
+            if let Some(m) = log.last() {
+                println!(
+                    "iterations={} global_step={} episodic_return={} sps={:.1}",
+                    m.iteration,
+                    m.global_step,
+                    m.episodic_return.map_or("-".into(), |r| format!("{r:.2}")),
+                    m.sps
+                );
+            }
+            println!("run: {}", out.display());
         }
         Command::MakeSequence {
             kind,

@@ -1,0 +1,248 @@
+//! `tracking-bench train`: the learned controller trained with `ppo-aux` on the tracking
+//! task, its learning curve, and the controller that runs a trained network.
+
+use std::path::{Path, PathBuf};
+
+use plotters::prelude::*;
+use ppo_aux::{IterationMetrics, PpoConfig, PpoTrainer, RunOptions, Trainer};
+use rl_policy::{Device, Policy, Sampling, TrackerNet, TrackerNetConfig};
+use serde::{Deserialize, Serialize};
+
+use crate::env::TrackingEnv;
+use crate::error::{Error, Result};
+use crate::rollout::HighLevel;
+use crate::scenario::{ActionMode, Scenario};
+use crate::vec_env::TrackingVecEnv;
+
+/// A training run's configuration (`configs/paper.toml` is Table 1).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainConfig {
+    /// Scenario file, relative to the working directory.
+    pub scenario: PathBuf,
+    /// Actors N (Table 1: 2).
+    #[serde(default = "two")]
+    pub num_envs: usize,
+    /// Threads stepping the actors.
+    #[serde(default = "two")]
+    pub threads: usize,
+    /// PPO's hyperparameters.
+    #[serde(default)]
+    pub ppo: PpoConfig,
+    /// The network (`action_dim` 2: hierarchical; 4: end-to-end, with a motor-mode
+    /// scenario).
+    #[serde(default)]
+    pub network: TrackerNetConfig,
+}
+
+fn two() -> usize {
+    2
+}
+
+fn cfg_err(path: &Path, e: impl std::fmt::Display) -> Error {
+    Error::Scenario {
+        file: path.display().to_string(),
+        message: e.to_string(),
+    }
+}
+
+impl TrainConfig {
+    /// Reads and checks a TOML file.
+    pub fn from_path(path: &Path) -> Result<Self> {
+        let s = std::fs::read_to_string(path).map_err(|e| cfg_err(path, e))?;
+        let c: Self = toml::from_str(&s).map_err(|e| cfg_err(path, e))?;
+        c.ppo.validate()?;
+        c.network.validate()?;
+        if c.num_envs == 0 || c.threads == 0 {
+            return Err(cfg_err(path, "num_envs and threads must be at least 1"));
+        }
+        Ok(c)
+    }
+
+    /// The scenario, checked against the network's action dimension.
+    pub fn load_scenario(&self) -> Result<Scenario> {
+        let sc = Scenario::from_path(&self.scenario)?;
+        let want = match sc.action {
+            ActionMode::Velocity => 2,
+            ActionMode::Motor => 4,
+        };
+        if want != self.network.action_dim {
+            return Err(Error::Config(format!(
+                "the scenario takes {want} actions, the network gives {}",
+                self.network.action_dim
+            )));
+        }
+        Ok(sc)
+    }
+}
+
+/// Trains (or resumes) a run into `out`: `metrics.jsonl`, `metrics.csv`,
+/// `checkpoints/iter-*.safetensors` with sidecars, and `learning_curve.png` refreshed after
+/// every iteration. Returns this invocation's metrics.
+pub fn train(
+    cfg: &TrainConfig,
+    out: &Path,
+    resume: Option<&Path>,
+    progress: bool,
+) -> Result<Vec<IterationMetrics>> {
+    let sc = cfg.load_scenario()?;
+    let dev = rl_policy::default_device();
+    let mut env = TrackingVecEnv::new(&sc, cfg.num_envs, cfg.threads)?;
+    let net = TrackerNet::new(cfg.network, cfg.ppo.seed, &dev)?;
+    let mut trainer = match resume {
+        Some(p) => PpoTrainer::resume(net, p)?,
+        None => PpoTrainer::new(net, cfg.ppo.clone())?,
+    };
+    std::fs::create_dir_all(out).map_err(|e| Error::Output {
+        path: out.display().to_string(),
+        message: e.to_string(),
+    })?;
+    let opts = RunOptions {
+        out_dir: out.to_path_buf(),
+        checkpoint_every: trainer.config.checkpoint_every,
+        total_iterations: cfg.ppo.total_iterations,
+        progress,
+    };
+    trainer.config.total_iterations = cfg.ppo.total_iterations;
+    let mut history = ppo_aux::metrics::read_jsonl(&out.join("metrics.jsonl")).unwrap_or_default();
+    history.retain(|m| m.iteration <= trainer.iteration());
+    let png = out.join("learning_curve.png");
+    let mut plot_err = None;
+    let ran = ppo_aux::train(&mut trainer, &mut env, &opts, &mut |m| {
+        history.push(m.clone());
+        if let Err(e) = plot_learning_curve(&history, &png) {
+            plot_err = Some(e);
+        }
+    })?;
+    if let Some(e) = plot_err {
+        return Err(e);
+    }
+    Ok(ran)
+}
+
+/// One panel of the learning curve: title, x label, points.
+type Panel<'a> = (&'a str, &'a str, Vec<(f64, f64)>);
+
+/// Draws episodic return and length against environment steps and wall-clock time.
+pub fn plot_learning_curve(history: &[IterationMetrics], path: &Path) -> Result<()> {
+    // Without a font on the machine the panels are drawn without text.
+    let text = crate::rollout::register_font();
+    let out_err = |e: &dyn std::fmt::Display| Error::Output {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    };
+    let root = BitMapBackend::new(path, (1000, 700)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| out_err(&e))?;
+    let panels = root.split_evenly((2, 2));
+    let pts = |f: &dyn Fn(&IterationMetrics) -> Option<f64>,
+               x: &dyn Fn(&IterationMetrics) -> f64|
+     -> Vec<(f64, f64)> {
+        history
+            .iter()
+            .filter_map(|m| f(m).map(|y| (x(m), y)))
+            .collect()
+    };
+    let series: [Panel<'_>; 4] = [
+        (
+            "episodic return",
+            "env steps",
+            pts(&|m| m.episodic_return, &|m| m.global_step as f64),
+        ),
+        (
+            "episode length (steps)",
+            "env steps",
+            pts(&|m| m.episodic_length, &|m| m.global_step as f64),
+        ),
+        (
+            "episodic return",
+            "wall-clock (h)",
+            pts(&|m| m.episodic_return, &|m| m.wall_s / 3600.0),
+        ),
+        (
+            "episode length (steps)",
+            "wall-clock (h)",
+            pts(&|m| m.episodic_length, &|m| m.wall_s / 3600.0),
+        ),
+    ];
+    for (area, (title, xlabel, data)) in panels.iter().zip(series.iter()) {
+        let xmax = data.iter().map(|p| p.0).fold(1e-9, f64::max);
+        let (ymin, ymax) = data
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+                (a.min(p.1), b.max(p.1))
+            });
+        let (ymin, ymax) = if ymin.is_finite() {
+            (ymin.min(0.0), ymax.max(ymin + 1.0))
+        } else {
+            (0.0, 1.0)
+        };
+        let mut builder = ChartBuilder::on(area);
+        builder.margin(10);
+        if text {
+            builder
+                .caption(*title, ("sans-serif", 18))
+                .x_label_area_size(35)
+                .y_label_area_size(50);
+        }
+        let mut chart = builder
+            .build_cartesian_2d(0.0..xmax * 1.05, ymin..ymax * 1.05)
+            .map_err(|e| out_err(&e))?;
+        if text {
+            chart
+                .configure_mesh()
+                .x_desc(*xlabel)
+                .label_style(("sans-serif", 12))
+                .draw()
+                .map_err(|e| out_err(&e))?;
+        }
+        chart
+            .draw_series(LineSeries::new(data.iter().copied(), &BLUE))
+            .map_err(|e| out_err(&e))?;
+    }
+    root.present().map_err(|e| out_err(&e))?;
+    Ok(())
+}
+
+/// A trained network flying the task: deterministic actions (the Gaussian mean) on the
+/// last three frames.
+#[derive(Debug)]
+pub struct LearnedController {
+    net: TrackerNet,
+    obs: Vec<u8>,
+}
+
+impl LearnedController {
+    /// Loads a checkpoint (`TrackerNet::load`: a typed error for another architecture or
+    /// a damaged file).
+    pub fn load(path: &Path) -> Result<Self> {
+        let (net, _, _) = TrackerNet::load(path, &Device::Cpu)?;
+        Ok(Self {
+            net,
+            obs: Vec::new(),
+        })
+    }
+
+    /// The network.
+    pub fn net(&self) -> &TrackerNet {
+        &self.net
+    }
+}
+
+impl HighLevel for LearnedController {
+    fn reset(&mut self, _env: &TrackingEnv) {}
+
+    fn act(&mut self, env: &TrackingEnv) -> Vec<f32> {
+        let o = env.observation();
+        let n = o.frames[0].rgb.len();
+        self.obs.resize(3 * n, 0);
+        o.write_rgb(&mut self.obs);
+        let run = || -> rl_policy::Result<Vec<f32>> {
+            let t =
+                rl_policy::obs_to_tensor(&self.obs, 1, self.net.input_shape(), self.net.device())?;
+            let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
+            Ok(self.net.act(&t, Sampling::Deterministic, &mut rng)?.actions)
+        };
+        // A failed forward pass hovers (zero commands) rather than abort the episode.
+        run().unwrap_or_else(|_| vec![0.0; self.net.action_dim()])
+    }
+}

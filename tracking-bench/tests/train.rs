@@ -1,0 +1,72 @@
+//! The training smoke test: a few PPO iterations of the paper's network on a shortened
+//! training scenario write metrics, checkpoints and the learning curve; resume continues
+//! the run; the checkpoint flies as `--controller learned`.
+
+use std::path::PathBuf;
+
+use tracking_bench::rollout::run_episode;
+use tracking_bench::train::{LearnedController, TrainConfig, train};
+
+fn tmp(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("tb-train-{tag}-{}", std::process::id()));
+    std::fs::remove_dir_all(&d).ok();
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn a_short_run_writes_metrics_checkpoints_and_resumes() {
+    let dir = tmp("smoke");
+    let root = env!("CARGO_MANIFEST_DIR");
+    // The training scenario with short episodes.
+    let sc = std::fs::read_to_string(format!("{root}/scenarios/train.toml"))
+        .unwrap()
+        .replace("step_limit = 2000", "step_limit = 12");
+    let sc_path = dir.join("smoke.toml");
+    std::fs::write(&sc_path, sc).unwrap();
+    let cfg_text = format!(
+        "scenario = {:?}\nnum_envs = 2\nthreads = 1\n[ppo]\nnum_steps = 8\nminibatch_size = 8\nupdate_epochs = 1\ncheckpoint_every = 1\ntotal_iterations = 2\nseed = 5\n",
+        sc_path.display().to_string()
+    );
+    let cfg_path = dir.join("smoke-config.toml");
+    std::fs::write(&cfg_path, &cfg_text).unwrap();
+    let cfg = TrainConfig::from_path(&cfg_path).unwrap();
+    let out = dir.join("run");
+    let first = train(&cfg, &out, None, false).unwrap();
+    assert_eq!(first.len(), 2);
+    assert!(
+        first
+            .iter()
+            .all(|m| m.seg_loss > 0.0 && m.dep_loss >= 0.0 && m.policy_loss.is_finite())
+    );
+    assert!(out.join("learning_curve.png").exists());
+    let ckpt = ppo_aux::run::checkpoint_path(&out, 2);
+    assert!(ckpt.exists() && ckpt.with_extension("json").exists());
+    // Resume to iteration 3.
+    let cfg3 = TrainConfig {
+        ppo: ppo_aux::PpoConfig {
+            total_iterations: 3,
+            ..cfg.ppo.clone()
+        },
+        ..cfg.clone()
+    };
+    let more = train(&cfg3, &out, Some(&ckpt), false).unwrap();
+    assert_eq!(more.len(), 1);
+    assert_eq!(more[0].iteration, 3);
+    assert_eq!(more[0].global_step, 3 * 2 * 8);
+    let lines = ppo_aux::metrics::read_jsonl(&out.join("metrics.jsonl")).unwrap();
+    assert_eq!(
+        lines.iter().map(|m| m.iteration).collect::<Vec<_>>(),
+        vec![1, 2, 3]
+    );
+    // The checkpoint flies.
+    let sc = tracking_bench::Scenario::from_path(&sc_path).unwrap();
+    let mut env = tracking_bench::TrackingEnv::new(sc).unwrap();
+    let mut ctrl = LearnedController::load(&ppo_aux::run::checkpoint_path(&out, 3)).unwrap();
+    let m = run_episode(&mut env, &mut ctrl, 0, 1, None).unwrap();
+    assert!(m.steps >= 1);
+    // Unknown keys in the config are rejected.
+    std::fs::write(&cfg_path, format!("{cfg_text}bogus = 1\n")).unwrap();
+    assert!(TrainConfig::from_path(&cfg_path).is_err());
+    std::fs::remove_dir_all(dir).ok();
+}
