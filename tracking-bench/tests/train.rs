@@ -48,7 +48,7 @@ fn a_short_run_writes_metrics_checkpoints_and_resumes() {
             total_iterations: 3,
             ..cfg.ppo.clone()
         },
-        ..cfg.clone()
+        ..cfg
     };
     let more = train(&cfg3, &out, Some(&ckpt), false).unwrap();
     assert_eq!(more.len(), 1);
