@@ -153,6 +153,19 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Times one PPO iteration of the paper's network on the training task, stage by
+    /// stage (environment, inference, update), with the process's peak memory.
+    BenchIteration {
+        /// Run configuration (its scenario, actors and PPO settings).
+        #[arg(long, default_value = "tracking-bench/configs/paper.toml")]
+        config: PathBuf,
+        /// Steps per actor (overrides the config's `num_steps`).
+        #[arg(long)]
+        num_steps: Option<usize>,
+        /// Minibatch size (overrides the config's `minibatch_size`).
+        #[arg(long)]
+        minibatch: Option<usize>,
+    },
     /// Measures environment steps per second on one and on two threads.
     Bench {
         /// Scenario file (TOML); the paper's training scenario if absent.
@@ -291,6 +304,44 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 );
             }
             println!("run: {}", out.display());
+        }
+        Command::BenchIteration {
+            config,
+            num_steps,
+            minibatch,
+        } => {
+            let mut cfg = TrainConfig::from_path(&config)?;
+            if let Some(n) = num_steps {
+                cfg.ppo.num_steps = n;
+            }
+            if let Some(m) = minibatch {
+                cfg.ppo.minibatch_size = m;
+            }
+            cfg.ppo.validate()?;
+            let sc = cfg.load_scenario()?;
+            let mut env = TrackingVecEnv::new(&sc, cfg.num_envs, cfg.threads)?;
+            let net = rl_policy::TrackerNet::new(
+                cfg.network,
+                cfg.ppo.seed,
+                &rl_policy::default_device(),
+            )?;
+            let mut trainer = ppo_aux::PpoTrainer::new(net, cfg.ppo.clone())?;
+            let m = ppo_aux::Trainer::iterate(&mut trainer, &mut env)?;
+            let samples = (cfg.ppo.num_steps * cfg.num_envs) as f64;
+            let updated = samples * cfg.ppo.update_epochs as f64;
+            let infer_s = (m.rollout_s - m.env_s).max(1e-9);
+            println!(
+                "rollout {:.2} s (env {:.2} s, inference {:.2} s), update {:.2} s",
+                m.rollout_s, m.env_s, infer_s, m.update_s
+            );
+            println!(
+                "env_steps_per_s={:.1} infer_obs_per_s={:.1} update_samples_per_s={:.1} iteration_samples_per_s={:.2} peak_mem_mb={:.0}",
+                samples / m.env_s.max(1e-9),
+                samples / infer_s,
+                updated / m.update_s.max(1e-9),
+                m.sps,
+                rl_policy::train_step::peak_rss_mb().unwrap_or(f64::NAN)
+            );
         }
         Command::MakeSequence {
             kind,
