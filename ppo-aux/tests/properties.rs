@@ -4,7 +4,10 @@ use ppo_aux::gae::gae;
 use ppo_aux::losses::{approx_kl, clip_fraction, explained_variance, normalise};
 use proptest::prelude::*;
 
-fn rollout() -> impl Strategy<Value = (Vec<f32>, Vec<f32>, Vec<f32>, Vec<bool>, Vec<bool>)> {
+/// Rewards, values, next values, terminated, ended.
+type Rollout = (Vec<f32>, Vec<f32>, Vec<f32>, Vec<bool>, Vec<bool>);
+
+fn rollout() -> impl Strategy<Value = Rollout> {
     (1usize..40).prop_flat_map(|n| {
         (
             prop::collection::vec(-5.0f32..5.0, n),
@@ -37,7 +40,7 @@ proptest! {
         // Changing every reward after the first episode end leaves the advantages up to
         // and including that end unchanged.
         if let Some(k) = ended.iter().position(|&e| e) {
-            let mut r2 = r.clone();
+            let mut r2 = r;
             for x in r2.iter_mut().skip(k + 1) { *x += 3.0; }
             let (adv2, _) = gae(&r2, &v, &nv, &term, &ended, gamma, lambda);
             for i in 0..=k { prop_assert!((adv[i] - adv2[i]).abs() < 1e-5); }
