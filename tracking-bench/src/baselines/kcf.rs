@@ -162,6 +162,23 @@ impl Kcf {
         }
     }
 
+    /// Extracts the window at `roi` into the scratch planes, which it hands out (the
+    /// caller puts them back in `x_gray`, `x_cn`).
+    fn extract_window(
+        &mut self,
+        frame: ImageView<'_>,
+        roi: (f64, f64),
+        size: (usize, usize),
+    ) -> (Vec<f32>, Vec<f32>) {
+        let mut gray = std::mem::take(&mut self.x_gray);
+        let mut cn = std::mem::take(&mut self.x_cn);
+        let hann = std::mem::take(&mut self.hann);
+        let img = self.working(frame);
+        Self::extract(img, roi, size, &hann, &mut gray, &mut cn);
+        self.hann = hann;
+        (gray, cn)
+    }
+
     /// Grey and colour-names features of the window at `roi`, times the cosine window
     /// (the colour names channel-major: ten planes of `w * h`).
     fn extract(
@@ -177,14 +194,12 @@ impl Kcf {
         let (w, h) = size;
         let n = w * h;
         let (iw, ih) = (img.width as isize, img.height as isize);
-        // Border replication: clamped source columns, computed once per window.
-        let cols: Vec<usize> = (0..w)
-            .map(|x| (x0 + x as isize).clamp(0, iw - 1) as usize)
-            .collect();
+        // Border replication: source coordinates clamped to the image.
         for y in 0..h {
             let sy = (y0 + y as isize).clamp(0, ih - 1) as usize;
             let src_row = &img.rgb[sy * img.width * 3..(sy + 1) * img.width * 3];
-            for (x, &sx) in cols.iter().enumerate() {
+            for x in 0..w {
+                let sx = (x0 + x as isize).clamp(0, iw - 1) as usize;
                 let p = [src_row[sx * 3], src_row[sx * 3 + 1], src_row[sx * 3 + 2]];
                 let i = y * w + x;
                 let win = hann[i];
@@ -231,7 +246,7 @@ impl Kcf {
             subspace_iteration(&blended, &self.proj, k)
         };
         // Descending eigenvalues.
-        let mut order: Vec<usize> = (0..10).collect();
+        let mut order: [usize; 10] = std::array::from_fn(|i| i);
         order.sort_by(|&a, &b| vals[b].total_cmp(&vals[a]));
         self.proj.resize(10 * k, 0.0);
         let mut low = [0f64; 100];
@@ -362,14 +377,7 @@ impl Kcf {
     /// the compressed maps, and trains.
     fn learn(&mut self, frame: ImageView<'_>, first: bool) {
         let (roi, size) = (self.roi, self.size);
-        let mut gray = std::mem::take(&mut self.x_gray);
-        let mut cn = std::mem::take(&mut self.x_cn);
-        {
-            let hann = std::mem::take(&mut self.hann);
-            let img = self.working(frame);
-            Self::extract(img, roi, size, &hann, &mut gray, &mut cn);
-            self.hann = hann;
-        }
+        let (gray, cn) = self.extract_window(frame, roi, size);
         let eta = if first {
             1.0
         } else {
@@ -462,14 +470,7 @@ impl Tracker for Kcf {
         self.fft.as_ref()?;
         let (roi, size) = (self.roi, self.size);
         // Detection: new window at the old position against the compressed template.
-        let mut gray = std::mem::take(&mut self.x_gray);
-        let mut cn = std::mem::take(&mut self.x_cn);
-        {
-            let hann = std::mem::take(&mut self.hann);
-            let img = self.working(frame);
-            Self::extract(img, roi, size, &hann, &mut gray, &mut cn);
-            self.hann = hann;
-        }
+        let (gray, cn) = self.extract_window(frame, roi, size);
         let mut xc = std::mem::take(&mut self.xc);
         let mut zc = std::mem::take(&mut self.zc);
         self.compress(&gray, &cn, &mut xc);
