@@ -4,6 +4,7 @@
 //!
 //! - [`config`]: [`TrackerNetConfig`], the sizes of Table A1 and the choices it leaves open.
 //! - [`net`]: [`TrackerNet`], the reference network in candle's ops.
+//! - [`fast`]: [`FastNet`], the same network on a fused CPU engine (one candle custom op).
 //! - [`policy`]: the [`Policy`] trait (act, evaluate) and its Gaussian head.
 //! - [`gaussian`]: log-probability, entropy and clipping (Eq. 9-10).
 //! - [`batch_norm`]: [`BatchNorm2d`] with train and eval modes.
@@ -17,6 +18,7 @@ pub mod batch_norm;
 pub mod checkpoint;
 pub mod config;
 pub mod error;
+pub mod fast;
 pub mod gaussian;
 pub mod init;
 pub mod layers;
@@ -30,6 +32,7 @@ pub use candle_core::{DType, Device, Tensor, Var};
 pub use checkpoint::Sidecar;
 pub use config::TrackerNetConfig;
 pub use error::{Error, Result};
+pub use fast::{FastNet, FastOptions};
 pub use layers::{Conv2d, Linear};
 pub use net::{NetOutput, TrackerNet};
 pub use obs::{obs_to_tensor, write_obs_f32};

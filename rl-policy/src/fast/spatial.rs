@@ -1,0 +1,593 @@
+//! The spatial features encoder on one frame, fused: Conv1a + ReLU + BN, channel attention,
+//! spatial attention and Conv3b, forward and backward, with no intermediate the size of a
+//! feature map written beyond one frame's scratch.
+//!
+//! The channel attention's scale is folded into Conv3b's weights, so the attended maps
+//! `h1 = att * h` and `h2 = h1 * s` are never formed: Conv3b's nine taps and the channel
+//! mean come out of one product `U = G h` with `G = [w3 * att; att / C]` (10 x C).
+
+use super::Dims;
+use super::gemm::{Mat, matmul};
+
+/// The encoder's weights, arranged for the kernels, with the batch-norm affine folded in.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct EncParams {
+    /// Conv1a's weight with its bias as the last column, `C x (9 Ci + 1)`.
+    pub w1aug: Vec<f32>,
+    /// Batch-norm statistics in use: mean and `1 / sqrt(var + eps)`, `C` each.
+    pub mu: Vec<f32>,
+    pub inv: Vec<f32>,
+    /// Batch-norm scale gamma, `C`.
+    pub gamma: Vec<f32>,
+    /// `y = r * bn_a + bn_b` (the normalisation and affine in one).
+    pub bn_a: Vec<f32>,
+    pub bn_b: Vec<f32>,
+    /// Channel-attention MLP: `Ah x C`, `Ah`, `C x Ah`, `C`.
+    pub fc1: Vec<f32>,
+    pub fc1b: Vec<f32>,
+    pub fc2: Vec<f32>,
+    pub fc2b: Vec<f32>,
+    /// Spatial-attention conv, `2 x 9` (mean map, max map), and bias.
+    pub sa: Vec<f32>,
+    pub sab: f32,
+    /// Conv3b, `C x 9`, and bias.
+    pub w3: Vec<f32>,
+    pub b3: f32,
+}
+
+impl EncParams {
+    /// Sets the batch-norm statistics (mean, `1/sqrt(var+eps)`) and the folded affine.
+    pub fn set_stats(&mut self, mu: &[f32], inv: &[f32], beta: &[f32]) {
+        self.mu = mu.to_vec();
+        self.inv = inv.to_vec();
+        self.bn_a = (0..mu.len()).map(|c| self.gamma[c] * inv[c]).collect();
+        self.bn_b = (0..mu.len())
+            .map(|c| beta[c] - self.gamma[c] * inv[c] * mu[c])
+            .collect();
+    }
+}
+
+/// Gradients of the encoder, accumulated over frames. Conv1a's gradient is kept in three
+/// parts (see [`backward`]) so that batch-norm's batch-wide terms can be applied at the end.
+#[derive(Debug, Clone)]
+pub(crate) struct EncGrads {
+    /// `sum mask * g * col^T`, `C x K1`.
+    pub a1: Vec<f32>,
+    /// `sum m * mask * col^T` (rows 0..C) and `sum m * mask * xhat * col^T` (rows C..2C).
+    pub a23: Vec<f32>,
+    pub dgamma: Vec<f32>,
+    pub dbeta: Vec<f32>,
+    pub dfc1: Vec<f32>,
+    pub dfc1b: Vec<f32>,
+    pub dfc2: Vec<f32>,
+    pub dfc2b: Vec<f32>,
+    pub dsa: Vec<f32>,
+    pub dsab: f32,
+    pub dw3: Vec<f32>,
+    pub db3: f32,
+}
+
+impl EncGrads {
+    pub fn new(d: &Dims) -> Self {
+        Self {
+            a1: vec![0.0; d.c * d.k1],
+            a23: vec![0.0; 2 * d.c * d.k1],
+            dgamma: vec![0.0; d.c],
+            dbeta: vec![0.0; d.c],
+            dfc1: vec![0.0; d.ah * d.c],
+            dfc1b: vec![0.0; d.ah],
+            dfc2: vec![0.0; d.c * d.ah],
+            dfc2b: vec![0.0; d.c],
+            dsa: vec![0.0; 18],
+            dsab: 0.0,
+            dw3: vec![0.0; d.c * 9],
+            db3: 0.0,
+        }
+    }
+
+    pub fn zero(&mut self) {
+        for v in [
+            &mut self.a1,
+            &mut self.a23,
+            &mut self.dgamma,
+            &mut self.dbeta,
+            &mut self.dfc1,
+            &mut self.dfc1b,
+            &mut self.dfc2,
+            &mut self.dfc2b,
+            &mut self.dsa,
+            &mut self.dw3,
+        ] {
+            v.fill(0.0);
+        }
+        self.dsab = 0.0;
+        self.db3 = 0.0;
+    }
+
+    pub fn add(&mut self, o: &Self) {
+        let add = |a: &mut Vec<f32>, b: &Vec<f32>| a.iter_mut().zip(b).for_each(|(x, y)| *x += y);
+        add(&mut self.a1, &o.a1);
+        add(&mut self.a23, &o.a23);
+        add(&mut self.dgamma, &o.dgamma);
+        add(&mut self.dbeta, &o.dbeta);
+        add(&mut self.dfc1, &o.dfc1);
+        add(&mut self.dfc1b, &o.dfc1b);
+        add(&mut self.dfc2, &o.dfc2);
+        add(&mut self.dfc2b, &o.dfc2b);
+        add(&mut self.dsa, &o.dsa);
+        add(&mut self.dw3, &o.dw3);
+        self.dsab += o.dsab;
+        self.db3 += o.db3;
+    }
+}
+
+/// One worker's buffers for one frame (allocated once, reused for every frame).
+#[derive(Debug)]
+pub(crate) struct SpatialScratch {
+    col1: Vec<f32>,
+    pre: Vec<f32>,
+    h: Vec<f32>,
+    u: Vec<f32>,
+    mx: Vec<f32>,
+    amax: Vec<u16>,
+    s: Vec<f32>,
+    avg_c: Vec<f32>,
+    max_c: Vec<f32>,
+    argmax_c: Vec<usize>,
+    hid_avg: Vec<f32>,
+    hid_max: Vec<f32>,
+    att: Vec<f32>,
+    g: Vec<f32>,
+    // Backward only.
+    du: Vec<f32>,
+    e: Vec<f32>,
+    blk: Vec<f32>,
+    ds: Vec<f32>,
+    hd: Vec<f32>,
+    datt: Vec<f32>,
+    dpool_avg: Vec<f32>,
+    dpool_max: Vec<f32>,
+    dhid: Vec<f32>,
+}
+
+impl SpatialScratch {
+    pub fn new(d: &Dims) -> Self {
+        let (c, hw) = (d.c, d.hw);
+        Self {
+            col1: vec![0.0; d.k1 * hw],
+            pre: vec![0.0; c * hw],
+            h: vec![0.0; c * hw],
+            u: vec![0.0; 10 * hw],
+            mx: vec![0.0; hw],
+            amax: vec![0; hw],
+            s: vec![0.0; hw],
+            avg_c: vec![0.0; c],
+            max_c: vec![0.0; c],
+            argmax_c: vec![0; c],
+            hid_avg: vec![0.0; d.ah],
+            hid_max: vec![0.0; d.ah],
+            att: vec![0.0; c],
+            g: vec![0.0; 10 * c],
+            du: vec![0.0; 10 * hw],
+            e: vec![0.0; c * hw],
+            blk: vec![0.0; 2 * c * hw],
+            ds: vec![0.0; 2 * hw],
+            hd: vec![0.0; c * 10],
+            datt: vec![0.0; c],
+            dpool_avg: vec![0.0; c],
+            dpool_max: vec![0.0; c],
+            dhid: vec![0.0; d.ah],
+        }
+    }
+}
+
+/// Output range `[lo, hi)` of a 3x3 tap with offset `d` in {-1, 0, 1} on a side `n`: the
+/// positions whose neighbour at `+d` is inside.
+#[inline]
+fn span(d: isize, n: usize) -> (usize, usize) {
+    match d {
+        -1 => (1, n),
+        1 => (0, n - 1),
+        _ => (0, n),
+    }
+}
+
+#[inline]
+fn sigmoid(x: f32) -> f32 {
+    1.0 / (1.0 + (-x).exp())
+}
+
+/// im2col for a 3x3 convolution with zero padding 1: rows `(ch, ky, kx)` then a row of ones
+/// (the bias), each `n * n` long.
+fn im2col3(frame: &[f32], ci: usize, n: usize, col: &mut [f32]) {
+    let hw = n * n;
+    for ch in 0..ci {
+        let src = &frame[ch * hw..(ch + 1) * hw];
+        for ky in 0..3 {
+            for kx in 0..3 {
+                let row = &mut col[(ch * 9 + ky * 3 + kx) * hw..][..hw];
+                let (dy, dx) = (ky as isize - 1, kx as isize - 1);
+                let (ylo, yhi) = span(dy, n);
+                let (xlo, xhi) = span(dx, n);
+                row[..ylo * n].fill(0.0);
+                row[yhi * n..].fill(0.0);
+                for y in ylo..yhi {
+                    let sy = (y as isize + dy) as usize;
+                    let out = &mut row[y * n..(y + 1) * n];
+                    out[..xlo].fill(0.0);
+                    out[xhi..].fill(0.0);
+                    let sx0 = (xlo as isize + dx) as usize;
+                    out[xlo..xhi].copy_from_slice(&src[sy * n + sx0..sy * n + sx0 + (xhi - xlo)]);
+                }
+            }
+        }
+    }
+    col[ci * 9 * hw..(ci * 9 + 1) * hw].fill(1.0);
+}
+
+/// Conv1a + ReLU on one frame, adding `weight * sum r` and `weight * sum r^2` per channel
+/// (batch-norm's batch statistics).
+pub(crate) fn conv_stats(
+    d: &Dims,
+    w1aug: &[f32],
+    frame: &[f32],
+    s: &mut SpatialScratch,
+    weight: f64,
+    sum: &mut [f64],
+    sumsq: &mut [f64],
+) {
+    im2col3(frame, d.ci, d.side, &mut s.col1);
+    matmul(
+        &mut s.pre,
+        d.hw,
+        Mat::new(w1aug, d.c, d.k1),
+        Mat::new(&s.col1, d.k1, d.hw),
+        1.0,
+        false,
+    );
+    for c in 0..d.c {
+        let (mut a, mut b) = (0f32, 0f32);
+        for &x in &s.pre[c * d.hw..(c + 1) * d.hw] {
+            let r = x.max(0.0);
+            a += r;
+            b += r * r;
+        }
+        sum[c] += weight * a as f64;
+        sumsq[c] += weight * b as f64;
+    }
+}
+
+/// The encoder's forward pass on one frame (`Ci x n x n`), writing Z (`n x n`) and leaving
+/// in `s` what [`backward`] needs.
+pub(crate) fn forward(
+    d: &Dims,
+    p: &EncParams,
+    frame: &[f32],
+    s: &mut SpatialScratch,
+    z: &mut [f32],
+) {
+    let (c, hw, n) = (d.c, d.hw, d.side);
+    // Conv1a + ReLU + BN.
+    im2col3(frame, d.ci, n, &mut s.col1);
+    matmul(
+        &mut s.pre,
+        hw,
+        Mat::new(&p.w1aug, c, d.k1),
+        Mat::new(&s.col1, d.k1, hw),
+        1.0,
+        false,
+    );
+    for ch in 0..c {
+        let (a, b) = (p.bn_a[ch], p.bn_b[ch]);
+        let pre = &s.pre[ch * hw..(ch + 1) * hw];
+        let h = &mut s.h[ch * hw..(ch + 1) * hw];
+        let mut sum = 0f32;
+        for (hv, &x) in h.iter_mut().zip(pre) {
+            *hv = x.max(0.0) * a + b;
+            sum += *hv;
+        }
+        let (mut best, mut arg) = (f32::NEG_INFINITY, 0);
+        for (i, &v) in h.iter().enumerate() {
+            if v > best {
+                best = v;
+                arg = i;
+            }
+        }
+        s.avg_c[ch] = sum / hw as f32;
+        s.max_c[ch] = best;
+        s.argmax_c[ch] = arg;
+    }
+    // Channel attention: the shared MLP on the average- and max-pooled descriptors.
+    let mlp = |x: &[f32], hid: &mut [f32], out: &mut [f32], accumulate: bool| {
+        for j in 0..d.ah {
+            let row = &p.fc1[j * c..(j + 1) * c];
+            let v: f32 = p.fc1b[j] + row.iter().zip(x).map(|(w, x)| w * x).sum::<f32>();
+            hid[j] = v.max(0.0);
+        }
+        for ch in 0..c {
+            let row = &p.fc2[ch * d.ah..(ch + 1) * d.ah];
+            let v = p.fc2b[ch] + row.iter().zip(hid.iter()).map(|(w, x)| w * x).sum::<f32>();
+            if accumulate {
+                out[ch] += v
+            } else {
+                out[ch] = v
+            }
+        }
+    };
+    mlp(&s.avg_c, &mut s.hid_avg, &mut s.att, false);
+    mlp(&s.max_c, &mut s.hid_max, &mut s.att, true);
+    for a in &mut s.att {
+        *a = sigmoid(*a);
+    }
+    // U = G h: Conv3b's nine taps of the attended maps and their channel mean.
+    for ch in 0..c {
+        for kk in 0..9 {
+            s.g[kk * c + ch] = p.w3[ch * 9 + kk] * s.att[ch];
+        }
+        s.g[9 * c + ch] = s.att[ch] / c as f32;
+    }
+    matmul(
+        &mut s.u,
+        hw,
+        Mat::new(&s.g, 10, c),
+        Mat::new(&s.h, c, hw),
+        1.0,
+        false,
+    );
+    // The channel max of the attended maps, and which channel gave it.
+    s.mx.fill(f32::NEG_INFINITY);
+    for ch in 0..c {
+        let a = s.att[ch];
+        let h = &s.h[ch * hw..(ch + 1) * hw];
+        for ((m, am), &hv) in s.mx.iter_mut().zip(s.amax.iter_mut()).zip(h) {
+            let v = a * hv;
+            if v > *m {
+                *m = v;
+                *am = ch as u16;
+            }
+        }
+    }
+    // Spatial attention: 3x3 conv of [mean, max], sigmoid.
+    s.s.fill(p.sab);
+    for (chn, map) in [&s.u[9 * hw..10 * hw], &s.mx[..]].into_iter().enumerate() {
+        for ky in 0..3 {
+            for kx in 0..3 {
+                let w = p.sa[chn * 9 + ky * 3 + kx];
+                let (dy, dx) = (ky as isize - 1, kx as isize - 1);
+                let (ylo, yhi) = span(dy, n);
+                let (xlo, xhi) = span(dx, n);
+                for y in ylo..yhi {
+                    let sy = (y as isize + dy) as usize;
+                    let sx0 = (xlo as isize + dx) as usize;
+                    let src = &map[sy * n + sx0..sy * n + sx0 + (xhi - xlo)];
+                    for (o, &m) in s.s[y * n + xlo..y * n + xhi].iter_mut().zip(src) {
+                        *o += w * m;
+                    }
+                }
+            }
+        }
+    }
+    for v in &mut s.s {
+        *v = sigmoid(*v);
+    }
+    // Conv3b on h2 = h1 * s: Z = b3 + sum over taps of (U_kk * s) shifted.
+    z.fill(p.b3);
+    for ky in 0..3 {
+        for kx in 0..3 {
+            let uk = &s.u[(ky * 3 + kx) * hw..(ky * 3 + kx + 1) * hw];
+            let (dy, dx) = (ky as isize - 1, kx as isize - 1);
+            let (ylo, yhi) = span(dy, n);
+            let (xlo, xhi) = span(dx, n);
+            for y in ylo..yhi {
+                let sy = (y as isize + dy) as usize;
+                let base = sy * n + (xlo as isize + dx) as usize;
+                let len = xhi - xlo;
+                let (us, ss) = (&uk[base..base + len], &s.s[base..base + len]);
+                for ((o, &u), &sv) in z[y * n + xlo..y * n + xhi].iter_mut().zip(us).zip(ss) {
+                    *o += u * sv;
+                }
+            }
+        }
+    }
+}
+
+/// The encoder's backward pass on one frame after [`forward`] on it, for the gradient `dz`
+/// of Z (summed over the frame's `mult` occurrences in the batch).
+///
+/// Conv1a's gradient needs batch-norm's batch-wide means of `g` and `g * xhat` (training
+/// mode), which are known only after every frame: `dpre = mask (alpha g + m (beta + delta
+/// xhat))` per channel, so the three sums `A1 = sum mask g col^T`, `A2 = sum m mask col^T`,
+/// `A3 = sum m mask xhat col^T` are accumulated here and combined at the end.
+pub(crate) fn backward(
+    d: &Dims,
+    p: &EncParams,
+    s: &mut SpatialScratch,
+    dz: &[f32],
+    mult: f32,
+    train: bool,
+    acc: &mut EncGrads,
+) {
+    let (c, hw, n) = (d.c, d.hw, d.side);
+    // Conv3b: Z = b3 + sum_kk shift(U_kk * s).
+    acc.db3 += dz.iter().sum::<f32>();
+    let (ds, dmap_max) = s.ds.split_at_mut(hw);
+    ds.fill(0.0);
+    for ky in 0..3 {
+        for kx in 0..3 {
+            let kk = ky * 3 + kx;
+            let uk = &s.u[kk * hw..(kk + 1) * hw];
+            let duk = &mut s.du[kk * hw..(kk + 1) * hw];
+            duk.fill(0.0);
+            let (dy, dx) = (ky as isize - 1, kx as isize - 1);
+            let (ylo, yhi) = span(dy, n);
+            let (xlo, xhi) = span(dx, n);
+            for y in ylo..yhi {
+                let sy = (y as isize + dy) as usize;
+                let base = sy * n + (xlo as isize + dx) as usize;
+                let len = xhi - xlo;
+                let g = &dz[y * n + xlo..y * n + xhi];
+                for i in 0..len {
+                    let q = base + i;
+                    ds[q] += g[i] * uk[q];
+                    duk[q] = g[i] * s.s[q];
+                }
+            }
+        }
+    }
+    // Spatial attention: s = sigmoid(conv([mean, max])).
+    for (v, &sv) in ds.iter_mut().zip(&s.s) {
+        *v *= sv * (1.0 - sv);
+    }
+    let dpre_s = &*ds;
+    acc.dsab += dpre_s.iter().sum::<f32>();
+    let du_mean = &mut s.du[9 * hw..];
+    du_mean.fill(0.0);
+    dmap_max.fill(0.0);
+    for chn in 0..2 {
+        let map: &[f32] = if chn == 0 {
+            &s.u[9 * hw..10 * hw]
+        } else {
+            &s.mx
+        };
+        let dmap: &mut [f32] = if chn == 0 {
+            &mut *du_mean
+        } else {
+            &mut *dmap_max
+        };
+        for ky in 0..3 {
+            for kx in 0..3 {
+                let w = p.sa[chn * 9 + ky * 3 + kx];
+                let (dy, dx) = (ky as isize - 1, kx as isize - 1);
+                let (ylo, yhi) = span(dy, n);
+                let (xlo, xhi) = span(dx, n);
+                let mut dw = 0f32;
+                for y in ylo..yhi {
+                    let sy = (y as isize + dy) as usize;
+                    let base = sy * n + (xlo as isize + dx) as usize;
+                    let len = xhi - xlo;
+                    let g = &dpre_s[y * n + xlo..y * n + xhi];
+                    let m = &map[base..base + len];
+                    let dm = &mut dmap[base..base + len];
+                    for i in 0..len {
+                        dw += g[i] * m[i];
+                        dm[i] += w * g[i];
+                    }
+                }
+                acc.dsa[chn * 9 + ky * 3 + kx] += dw;
+            }
+        }
+    }
+    // U = G h with G = [w3 * att; att / C]: Hd = h dU^T gives dW3 and datt.
+    matmul(
+        &mut s.hd,
+        10,
+        Mat::new(&s.h, c, hw),
+        Mat::new(&s.du, 10, hw).t(),
+        1.0,
+        false,
+    );
+    let datt = &mut s.datt;
+    for ch in 0..c {
+        let mut da = s.hd[ch * 10 + 9] / c as f32;
+        for kk in 0..9 {
+            acc.dw3[ch * 9 + kk] += s.att[ch] * s.hd[ch * 10 + kk];
+            da += p.w3[ch * 9 + kk] * s.hd[ch * 10 + kk];
+        }
+        datt[ch] = da;
+    }
+    // dh = G^T dU, then the channel-max path.
+    matmul(
+        &mut s.e,
+        hw,
+        Mat::new(&s.g, 10, c).t(),
+        Mat::new(&s.du, 10, hw),
+        1.0,
+        false,
+    );
+    for q in 0..hw {
+        let ch = s.amax[q] as usize;
+        let g = dmap_max[q];
+        s.e[ch * hw + q] += s.att[ch] * g;
+        datt[ch] += s.h[ch * hw + q] * g;
+    }
+    // Channel attention: att = sigmoid(mlp(avg) + mlp(max)).
+    for ch in 0..c {
+        let a = s.att[ch];
+        datt[ch] *= a * (1.0 - a);
+    }
+    for (x, hid, dx) in [
+        (&s.avg_c, &s.hid_avg, &mut s.dpool_avg),
+        (&s.max_c, &s.hid_max, &mut s.dpool_max),
+    ] {
+        let dhid = &mut s.dhid;
+        dhid.fill(0.0);
+        for ch in 0..c {
+            let dl = datt[ch];
+            acc.dfc2b[ch] += dl;
+            for j in 0..d.ah {
+                acc.dfc2[ch * d.ah + j] += dl * hid[j];
+                dhid[j] += p.fc2[ch * d.ah + j] * dl;
+            }
+        }
+        dx.fill(0.0);
+        for j in 0..d.ah {
+            if hid[j] <= 0.0 {
+                continue;
+            }
+            let dh = dhid[j];
+            acc.dfc1b[j] += dh;
+            for ch in 0..c {
+                acc.dfc1[j * c + ch] += dh * x[ch];
+                dx[ch] += p.fc1[j * c + ch] * dh;
+            }
+        }
+    }
+    for ch in 0..c {
+        let row = &mut s.e[ch * hw..(ch + 1) * hw];
+        let da = s.dpool_avg[ch] / hw as f32;
+        for v in row.iter_mut() {
+            *v += da;
+        }
+        row[s.argmax_c[ch]] += s.dpool_max[ch];
+    }
+    // Batch norm and ReLU: g = dL/dy; gamma and beta; the three Conv1a sums.
+    for ch in 0..c {
+        let (mu, inv) = (p.mu[ch], p.inv[ch]);
+        let pre = &s.pre[ch * hw..(ch + 1) * hw];
+        let g = &mut s.e[ch * hw..(ch + 1) * hw];
+        let (blk_m, rest) = s.blk.split_at_mut(c * hw);
+        let blk_m = &mut blk_m[ch * hw..(ch + 1) * hw];
+        let blk_x = &mut rest[ch * hw..(ch + 1) * hw];
+        let (mut sg, mut sgx) = (0f32, 0f32);
+        for i in 0..hw {
+            let r = pre[i].max(0.0);
+            let xhat = (r - mu) * inv;
+            sg += g[i];
+            sgx += g[i] * xhat;
+            let mask = if pre[i] > 0.0 { 1.0 } else { 0.0 };
+            g[i] *= mask;
+            blk_m[i] = mask;
+            blk_x[i] = mask * xhat;
+        }
+        acc.dbeta[ch] += sg;
+        acc.dgamma[ch] += sgx;
+    }
+    matmul(
+        &mut acc.a1,
+        d.k1,
+        Mat::new(&s.e, c, hw),
+        Mat::new(&s.col1, d.k1, hw).t(),
+        1.0,
+        true,
+    );
+    if train {
+        matmul(
+            &mut acc.a23,
+            d.k1,
+            Mat::new(&s.blk, 2 * c, hw),
+            Mat::new(&s.col1, d.k1, hw).t(),
+            mult,
+            true,
+        );
+    }
+}

@@ -1,0 +1,568 @@
+//! The temporal features encoder and the heads, fused per sample: the difference stack
+//! (Concat of Table A1), Conv4a + ReLU, Conv4b + Tanh (the map W), Fc1 + ReLU, the actor
+//! FC2a-c and the critic FC3a-b, forward and backward.
+
+use super::Dims;
+use super::gemm::{Mat, matmul};
+
+/// The temporal encoder's and heads' weights: views into the flat parameter vector.
+pub(crate) struct TParams<'a> {
+    pub w4a: &'a [f32],
+    pub b4a: &'a [f32],
+    pub w4b: &'a [f32],
+    pub b4b: &'a [f32],
+    pub fc1: &'a [f32],
+    pub fc1b: &'a [f32],
+    pub a0: &'a [f32],
+    pub a0b: &'a [f32],
+    pub a2: &'a [f32],
+    pub a2b: &'a [f32],
+    pub a4: &'a [f32],
+    pub a4b: &'a [f32],
+    pub c0: &'a [f32],
+    pub c0b: &'a [f32],
+    pub c2: &'a [f32],
+    pub c2b: &'a [f32],
+}
+
+/// Offsets of the same tensors in a flat gradient vector.
+#[derive(Debug, Clone)]
+pub(crate) struct TOffsets {
+    pub w4a: usize,
+    pub b4a: usize,
+    pub w4b: usize,
+    pub b4b: usize,
+    pub fc1: usize,
+    pub fc1b: usize,
+    pub a0: usize,
+    pub a0b: usize,
+    pub a2: usize,
+    pub a2b: usize,
+    pub a4: usize,
+    pub a4b: usize,
+    pub c0: usize,
+    pub c0b: usize,
+    pub c2: usize,
+    pub c2b: usize,
+}
+
+/// What the backward pass needs from the forward pass, per sample of a batch.
+#[derive(Debug, Default)]
+pub(crate) struct TActs {
+    /// Conv4a + ReLU, `tc x n4a^2` per sample.
+    pub a4: Vec<f32>,
+    /// W (after tanh), flattened, per sample.
+    pub w: Vec<f32>,
+    /// Fc1 + ReLU.
+    pub feat: Vec<f32>,
+    /// Actor hidden layers.
+    pub h0: Vec<f32>,
+    pub h1: Vec<f32>,
+    /// Actor output (after tanh).
+    pub mean: Vec<f32>,
+    /// Critic hidden layer.
+    pub c1: Vec<f32>,
+    /// Value.
+    pub value: Vec<f32>,
+}
+
+impl TActs {
+    pub fn resize(&mut self, d: &Dims, b: usize) {
+        self.a4.resize(b * d.tc * d.n4a * d.n4a, 0.0);
+        self.w.resize(b * d.flat_w, 0.0);
+        self.feat.resize(b * d.fd, 0.0);
+        self.h0.resize(b * d.h0, 0.0);
+        self.h1.resize(b * d.h1, 0.0);
+        self.mean.resize(b * d.a, 0.0);
+        self.c1.resize(b * d.ch, 0.0);
+        self.value.resize(b, 0.0);
+    }
+}
+
+/// One worker's buffers for the temporal encoder.
+#[derive(Debug)]
+pub(crate) struct TemporalScratch {
+    t: Vec<f32>,
+    col4a: Vec<f32>,
+    col4b: Vec<f32>,
+    dcol: Vec<f32>,
+    dw: Vec<f32>,
+    da4: Vec<f32>,
+    dt: Vec<f32>,
+    // Per chunk of samples.
+    dm: Vec<f32>,
+    d1: Vec<f32>,
+    d0: Vec<f32>,
+    dc: Vec<f32>,
+    dfeat: Vec<f32>,
+    dflat: Vec<f32>,
+}
+
+impl TemporalScratch {
+    pub fn new(d: &Dims, chunk: usize) -> Self {
+        let k2 = d.k * d.k;
+        let na = d.n4a * d.n4a;
+        let nw = d.nw * d.nw;
+        Self {
+            t: vec![0.0; d.cc * d.hw],
+            col4a: vec![0.0; d.cc * k2 * na],
+            col4b: vec![0.0; d.tc * k2 * nw],
+            dcol: vec![0.0; (d.cc * k2 * na).max(d.tc * k2 * nw)],
+            dw: vec![0.0; d.flat_w],
+            da4: vec![0.0; d.tc * na],
+            dt: vec![0.0; d.cc * d.hw],
+            dm: vec![0.0; chunk * d.a],
+            d1: vec![0.0; chunk * d.h1],
+            d0: vec![0.0; chunk * d.h0],
+            dc: vec![0.0; chunk * d.ch],
+            dfeat: vec![0.0; chunk * d.fd],
+            dflat: vec![0.0; chunk * d.flat_w],
+        }
+    }
+}
+
+/// im2col of a `ch x n x n` map for a `k x k` kernel with stride `st`, no padding.
+fn im2col(src: &[f32], ch: usize, n: usize, k: usize, st: usize, no: usize, col: &mut [f32]) {
+    let hw = n * n;
+    let cols = no * no;
+    for c in 0..ch {
+        for ky in 0..k {
+            for kx in 0..k {
+                let row = &mut col[((c * k + ky) * k + kx) * cols..][..cols];
+                for oy in 0..no {
+                    let base = c * hw + (oy * st + ky) * n + kx;
+                    let out = &mut row[oy * no..(oy + 1) * no];
+                    if st == 1 {
+                        out.copy_from_slice(&src[base..base + no]);
+                    } else {
+                        for (ox, o) in out.iter_mut().enumerate() {
+                            *o = src[base + ox * st];
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The adjoint of [`im2col`]: accumulates `col` back onto `dst` (zeroed first).
+fn col2im(col: &[f32], ch: usize, n: usize, k: usize, st: usize, no: usize, dst: &mut [f32]) {
+    let hw = n * n;
+    let cols = no * no;
+    dst[..ch * hw].fill(0.0);
+    for c in 0..ch {
+        for ky in 0..k {
+            for kx in 0..k {
+                let row = &col[((c * k + ky) * k + kx) * cols..][..cols];
+                for oy in 0..no {
+                    let base = c * hw + (oy * st + ky) * n + kx;
+                    let src = &row[oy * no..(oy + 1) * no];
+                    if st == 1 {
+                        for (o, &v) in dst[base..base + no].iter_mut().zip(src) {
+                            *o += v;
+                        }
+                    } else {
+                        for (ox, &v) in src.iter().enumerate() {
+                            dst[base + ox * st] += v;
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The Concat of Table A1 for one sample: newest frame first, each followed by its
+/// difference with the frame before: `[z_{f-1}, z_{f-1} - z_{f-2}, ..., z_0]`.
+/// Each sample's frames' Z: distinct-frame maps and which one each `(sample, frame)` is.
+#[derive(Clone, Copy)]
+pub(crate) struct ZSrc<'a> {
+    pub z: &'a [f32],
+    pub occ: &'a [usize],
+}
+
+impl<'a> ZSrc<'a> {
+    fn get(&self, d: &Dims, s: usize, k: usize) -> &'a [f32] {
+        let u = self.occ[s * d.f + k];
+        &self.z[u * d.hw..(u + 1) * d.hw]
+    }
+}
+
+fn stack(d: &Dims, src: ZSrc<'_>, s: usize, t: &mut [f32]) {
+    let hw = d.hw;
+    let z = |k: usize| src.get(d, s, k);
+    let mut ch = 0;
+    for i in (0..d.f).rev() {
+        let zi = z(i);
+        t[ch * hw..(ch + 1) * hw].copy_from_slice(zi);
+        ch += 1;
+        if i > 0 {
+            let zp = z(i - 1);
+            for ((o, &a), &b) in t[ch * hw..(ch + 1) * hw].iter_mut().zip(zi).zip(zp) {
+                *o = a - b;
+            }
+            ch += 1;
+        }
+    }
+}
+
+fn add_bias_rows(x: &mut [f32], rows: usize, cols: usize, b: &[f32]) {
+    for r in 0..rows {
+        let bias = b[r];
+        for v in &mut x[r * cols..(r + 1) * cols] {
+            *v += bias;
+        }
+    }
+}
+
+/// `y (S x out) = x (S x in) W^T + b`, row-major `W (out x in)`.
+fn linear(y: &mut [f32], x: &[f32], w: &[f32], b: &[f32], s: usize, inp: usize, out: usize) {
+    matmul(
+        y,
+        out,
+        Mat::new(x, s, inp),
+        Mat::new(w, out, inp).t(),
+        1.0,
+        false,
+    );
+    for r in 0..s {
+        for (v, &bb) in y[r * out..(r + 1) * out].iter_mut().zip(b) {
+            *v += bb;
+        }
+    }
+}
+
+/// Forward pass for samples `s0..s0 + count` of the batch; `z(s, k)` is frame `k` of
+/// sample `s`'s segmentation logits. Fills `acts` for those samples.
+pub(crate) fn forward(
+    d: &Dims,
+    p: &TParams<'_>,
+    z: ZSrc<'_>,
+    s0: usize,
+    count: usize,
+    acts: &mut TActsChunk<'_>,
+    sc: &mut TemporalScratch,
+) {
+    let (na, nw) = (d.n4a * d.n4a, d.nw * d.nw);
+    let k2 = d.k * d.k;
+    for i in 0..count {
+        stack(d, z, s0 + i, &mut sc.t);
+        im2col(&sc.t, d.cc, d.side, d.k, d.stride, d.n4a, &mut sc.col4a);
+        let a4 = &mut acts.a4[i * d.tc * na..(i + 1) * d.tc * na];
+        matmul(
+            a4,
+            na,
+            Mat::new(p.w4a, d.tc, d.cc * k2),
+            Mat::new(&sc.col4a, d.cc * k2, na),
+            1.0,
+            false,
+        );
+        add_bias_rows(a4, d.tc, na, p.b4a);
+        for v in a4.iter_mut() {
+            *v = v.max(0.0);
+        }
+        im2col(a4, d.tc, d.n4a, d.k, 1, d.nw, &mut sc.col4b);
+        let w = &mut acts.w[i * d.flat_w..(i + 1) * d.flat_w];
+        matmul(
+            w,
+            nw,
+            Mat::new(p.w4b, d.wc, d.tc * k2),
+            Mat::new(&sc.col4b, d.tc * k2, nw),
+            1.0,
+            false,
+        );
+        add_bias_rows(w, d.wc, nw, p.b4b);
+        for v in w.iter_mut() {
+            *v = v.tanh();
+        }
+    }
+    let n = count;
+    linear(acts.feat, acts.w, p.fc1, p.fc1b, n, d.flat_w, d.fd);
+    acts.feat.iter_mut().for_each(|v| *v = v.max(0.0));
+    linear(acts.h0, acts.feat, p.a0, p.a0b, n, d.fd, d.h0);
+    acts.h0.iter_mut().for_each(|v| *v = v.max(0.0));
+    linear(acts.h1, acts.h0, p.a2, p.a2b, n, d.h0, d.h1);
+    acts.h1.iter_mut().for_each(|v| *v = v.max(0.0));
+    linear(acts.mean, acts.h1, p.a4, p.a4b, n, d.h1, d.a);
+    acts.mean.iter_mut().for_each(|v| *v = v.tanh());
+    linear(acts.c1, acts.feat, p.c0, p.c0b, n, d.fd, d.ch);
+    acts.c1.iter_mut().for_each(|v| *v = v.max(0.0));
+    linear(acts.value, acts.c1, p.c2, p.c2b, n, d.ch, 1);
+}
+
+/// Mutable views of [`TActs`] for one chunk of samples.
+pub(crate) struct TActsChunk<'a> {
+    pub a4: &'a mut [f32],
+    pub w: &'a mut [f32],
+    pub feat: &'a mut [f32],
+    pub h0: &'a mut [f32],
+    pub h1: &'a mut [f32],
+    pub mean: &'a mut [f32],
+    pub c1: &'a mut [f32],
+    pub value: &'a mut [f32],
+}
+
+/// Read-only views of [`TActs`] for one chunk of samples.
+pub(crate) struct TActsRef<'a> {
+    pub a4: &'a [f32],
+    pub w: &'a [f32],
+    pub feat: &'a [f32],
+    pub h0: &'a [f32],
+    pub h1: &'a [f32],
+    pub mean: &'a [f32],
+    pub c1: &'a [f32],
+}
+
+/// Upstream gradients for one chunk: of the mean `(S x A)`, the value `(S)`, W
+/// `(S x flat_w)`, and Z `(S x f x hw)`.
+pub(crate) struct TGrads<'a> {
+    pub mean: &'a [f32],
+    pub value: &'a [f32],
+    pub w: &'a [f32],
+    pub z: &'a [f32],
+}
+
+fn relu_mask(g: &mut [f32], act: &[f32]) {
+    for (g, &a) in g.iter_mut().zip(act) {
+        if a <= 0.0 {
+            *g = 0.0;
+        }
+    }
+}
+
+fn add_col_sums(dst: &mut [f32], g: &[f32], rows: usize, cols: usize) {
+    for r in 0..rows {
+        for (o, &v) in dst.iter_mut().zip(&g[r * cols..(r + 1) * cols]) {
+            *o += v;
+        }
+    }
+}
+
+/// `dW += g^T x` (`g: S x out`, `x: S x in`) and `db += sum g`; `dx = g W` when asked.
+#[allow(clippy::too_many_arguments)]
+fn linear_back(
+    grad: &mut [f32],
+    ow: usize,
+    ob: usize,
+    g: &[f32],
+    x: &[f32],
+    w: &[f32],
+    s: usize,
+    inp: usize,
+    out: usize,
+    dx: Option<&mut [f32]>,
+    dx_accumulate: bool,
+) {
+    matmul(
+        &mut grad[ow..ow + out * inp],
+        inp,
+        Mat::new(g, s, out).t(),
+        Mat::new(x, s, inp),
+        1.0,
+        true,
+    );
+    add_col_sums(&mut grad[ob..ob + out], g, s, out);
+    if let Some(dx) = dx {
+        matmul(
+            dx,
+            inp,
+            Mat::new(g, s, out),
+            Mat::new(w, out, inp),
+            1.0,
+            dx_accumulate,
+        );
+    }
+}
+
+/// Backward pass for one chunk of `count` samples starting at `s0`: accumulates the
+/// parameter gradients into `grad` (flat layout, offsets `o`) and writes each sample's
+/// gradient of its frames' Z (`count x f x hw`) into `dz`.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn backward(
+    d: &Dims,
+    p: &TParams<'_>,
+    o: &TOffsets,
+    z: ZSrc<'_>,
+    s0: usize,
+    count: usize,
+    acts: &TActsRef<'_>,
+    up: &TGrads<'_>,
+    grad: &mut [f32],
+    dz: &mut [f32],
+    sc: &mut TemporalScratch,
+) {
+    let n = count;
+    let (na, nwn) = (d.n4a * d.n4a, d.nw * d.nw);
+    let k2 = d.k * d.k;
+    // Actor: mean = tanh(FC2c(relu(FC2b(relu(FC2a(feat)))))).
+    let dm = &mut sc.dm[..n * d.a];
+    for ((g, &u), &m) in dm.iter_mut().zip(up.mean).zip(acts.mean) {
+        *g = u * (1.0 - m * m);
+    }
+    let d1 = &mut sc.d1[..n * d.h1];
+    linear_back(
+        grad,
+        o.a4,
+        o.a4b,
+        dm,
+        acts.h1,
+        p.a4,
+        n,
+        d.h1,
+        d.a,
+        Some(d1),
+        false,
+    );
+    relu_mask(d1, acts.h1);
+    let d0 = &mut sc.d0[..n * d.h0];
+    linear_back(
+        grad,
+        o.a2,
+        o.a2b,
+        d1,
+        acts.h0,
+        p.a2,
+        n,
+        d.h0,
+        d.h1,
+        Some(d0),
+        false,
+    );
+    relu_mask(d0, acts.h0);
+    let dfeat = &mut sc.dfeat[..n * d.fd];
+    linear_back(
+        grad,
+        o.a0,
+        o.a0b,
+        d0,
+        acts.feat,
+        p.a0,
+        n,
+        d.fd,
+        d.h0,
+        Some(dfeat),
+        false,
+    );
+    // Critic: value = FC3b(relu(FC3a(feat))).
+    let dc = &mut sc.dc[..n * d.ch];
+    linear_back(
+        grad,
+        o.c2,
+        o.c2b,
+        up.value,
+        acts.c1,
+        p.c2,
+        n,
+        d.ch,
+        1,
+        Some(dc),
+        false,
+    );
+    relu_mask(dc, acts.c1);
+    linear_back(
+        grad,
+        o.c0,
+        o.c0b,
+        dc,
+        acts.feat,
+        p.c0,
+        n,
+        d.fd,
+        d.ch,
+        Some(dfeat),
+        true,
+    );
+    // Fc1 + ReLU.
+    relu_mask(dfeat, acts.feat);
+    let dflat = &mut sc.dflat[..n * d.flat_w];
+    dflat.copy_from_slice(&up.w[..n * d.flat_w]);
+    linear_back(
+        grad,
+        o.fc1,
+        o.fc1b,
+        dfeat,
+        acts.w,
+        p.fc1,
+        n,
+        d.flat_w,
+        d.fd,
+        Some(dflat),
+        true,
+    );
+    for i in 0..n {
+        // Conv4b + Tanh.
+        let w = &acts.w[i * d.flat_w..(i + 1) * d.flat_w];
+        for ((g, &u), &wv) in sc.dw.iter_mut().zip(&dflat[i * d.flat_w..]).zip(w) {
+            *g = u * (1.0 - wv * wv);
+        }
+        let a4 = &acts.a4[i * d.tc * na..(i + 1) * d.tc * na];
+        im2col(a4, d.tc, d.n4a, d.k, 1, d.nw, &mut sc.col4b);
+        matmul(
+            &mut grad[o.w4b..o.w4b + d.wc * d.tc * k2],
+            d.tc * k2,
+            Mat::new(&sc.dw, d.wc, nwn),
+            Mat::new(&sc.col4b, d.tc * k2, nwn).t(),
+            1.0,
+            true,
+        );
+        for c in 0..d.wc {
+            grad[o.b4b + c] += sc.dw[c * nwn..(c + 1) * nwn].iter().sum::<f32>();
+        }
+        let dcol = &mut sc.dcol[..d.tc * k2 * nwn];
+        matmul(
+            dcol,
+            nwn,
+            Mat::new(p.w4b, d.wc, d.tc * k2).t(),
+            Mat::new(&sc.dw, d.wc, nwn),
+            1.0,
+            false,
+        );
+        col2im(dcol, d.tc, d.n4a, d.k, 1, d.nw, &mut sc.da4);
+        // Conv4a + ReLU.
+        relu_mask(&mut sc.da4, a4);
+        stack(d, z, s0 + i, &mut sc.t);
+        im2col(&sc.t, d.cc, d.side, d.k, d.stride, d.n4a, &mut sc.col4a);
+        matmul(
+            &mut grad[o.w4a..o.w4a + d.tc * d.cc * k2],
+            d.cc * k2,
+            Mat::new(&sc.da4, d.tc, na),
+            Mat::new(&sc.col4a, d.cc * k2, na).t(),
+            1.0,
+            true,
+        );
+        for c in 0..d.tc {
+            grad[o.b4a + c] += sc.da4[c * na..(c + 1) * na].iter().sum::<f32>();
+        }
+        let dcol = &mut sc.dcol[..d.cc * k2 * na];
+        matmul(
+            dcol,
+            na,
+            Mat::new(p.w4a, d.tc, d.cc * k2).t(),
+            Mat::new(&sc.da4, d.tc, na),
+            1.0,
+            false,
+        );
+        col2im(dcol, d.cc, d.side, d.k, d.stride, d.n4a, &mut sc.dt);
+        // The difference stack: back to each frame's Z, plus Z's own gradient.
+        let hw = d.hw;
+        let dzs = &mut dz[i * d.f * hw..(i + 1) * d.f * hw];
+        dzs.copy_from_slice(&up.z[i * d.f * hw..(i + 1) * d.f * hw]);
+        let mut ch = 0;
+        for k in (0..d.f).rev() {
+            for (o, &g) in dzs[k * hw..(k + 1) * hw].iter_mut().zip(&sc.dt[ch * hw..]) {
+                *o += g;
+            }
+            ch += 1;
+            if k > 0 {
+                let src = &sc.dt[ch * hw..(ch + 1) * hw];
+                for (o, &g) in dzs[k * hw..(k + 1) * hw].iter_mut().zip(src) {
+                    *o += g;
+                }
+                for (o, &g) in dzs[(k - 1) * hw..k * hw].iter_mut().zip(src) {
+                    *o -= g;
+                }
+                ch += 1;
+            }
+        }
+    }
+}
