@@ -6,7 +6,8 @@ use candle_nn::{AdamW, Optimizer, ParamsAdamW};
 use rand::{Rng, SeedableRng};
 
 use crate::batch_norm::BnMode;
-use crate::error::Result;
+use crate::config::TrackerNetConfig;
+use crate::error::{Error, Result};
 use crate::net::TrackerNet;
 use crate::policy::Policy;
 
@@ -26,16 +27,42 @@ pub struct BenchBatch {
 }
 
 impl BenchBatch {
-    /// Seeded random batch for `net`'s shapes.
+    /// Seeded random batch for `net`'s shapes: every frame of every observation drawn
+    /// independently (no two observations share a frame).
     pub fn random(net: &TrackerNet, b: usize, seed: u64, device: &Device) -> Result<Self> {
-        let c = net.config();
+        Self::chunked(net.config(), b, 1, seed, device)
+    }
+
+    /// Seeded random batch whose observations come in runs of `chunk_len` consecutive
+    /// steps of one frame stream, as `ppo-aux` minibatches with `chunk_len` do: within a
+    /// run, step `t + 1` shares all but one of its frames with step `t`. `chunk_len = 1` is
+    /// [`BenchBatch::random`].
+    pub fn chunked(
+        c: &TrackerNetConfig,
+        b: usize,
+        chunk_len: usize,
+        seed: u64,
+        device: &Device,
+    ) -> Result<Self> {
         let s = c.image_size;
         let ws = c.w_size();
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
         let mut u = |n: usize, lo: f32, hi: f32| -> Vec<f32> {
             (0..n).map(|_| rng.random_range(lo..hi)).collect()
         };
-        let obs = u(b * c.frames * c.channels * s * s, 0.0, 1.0);
+        let per = c.channels * s * s;
+        let f = c.frames;
+        let chunk_len = chunk_len.max(1);
+        let mut obs = Vec::with_capacity(b * f * per);
+        let mut start = 0;
+        while start < b {
+            let n = chunk_len.min(b - start);
+            let stream = u((n + f - 1) * per, 0.0, 1.0);
+            for t in 0..n {
+                obs.extend_from_slice(&stream[t * per..(t + f) * per]);
+            }
+            start += n;
+        }
         let actions = u(b * c.action_dim, -1.0, 1.0);
         let values = u(b, -1.0, 1.0);
         let masks: Vec<f32> = u(b * c.frames * s * s, 0.0, 1.0)
@@ -54,7 +81,7 @@ impl BenchBatch {
 }
 
 /// Adam (no weight decay) over the network's variables.
-pub fn adam(net: &TrackerNet, lr: f64) -> Result<AdamW> {
+pub fn adam(net: &impl Policy, lr: f64) -> Result<AdamW> {
     Ok(AdamW::new(
         net.vars(),
         ParamsAdamW {
@@ -67,11 +94,16 @@ pub fn adam(net: &TrackerNet, lr: f64) -> Result<AdamW> {
 
 /// One forward + backward + Adam step on the stand-in loss (MSE on actions and value,
 /// binary cross-entropy with logits on Z, MSE on W); returns the loss.
-pub fn bench_step(net: &TrackerNet, opt: &mut AdamW, batch: &BenchBatch) -> Result<f32> {
+pub fn bench_step(net: &impl Policy, opt: &mut AdamW, batch: &BenchBatch) -> Result<f32> {
     let out = net.forward(&batch.obs, BnMode::Train)?;
     let mse = |a: &Tensor, b: &Tensor| -> Result<Tensor> { Ok(a.sub(b)?.sqr()?.mean_all()?) };
-    let z = out.z.as_ref().expect("TrackerNet always gives Z");
-    let w = out.w.as_ref().expect("TrackerNet always gives W");
+    let missing = |what: &'static str| Error::Shape {
+        what,
+        expected: "an output map".into(),
+        got: "none".into(),
+    };
+    let z = out.z.as_ref().ok_or_else(|| missing("Z"))?;
+    let w = out.w.as_ref().ok_or_else(|| missing("W"))?;
     let loss = (mse(&out.mean, &batch.actions)?
         + mse(&out.value, &batch.values)?
         + bce_with_logits(z, &batch.masks)?

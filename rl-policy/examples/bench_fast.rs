@@ -1,0 +1,243 @@
+//! Times [`FastNet`], the fused CPU engine, on the figures of the PyTorch reference bench
+//! (`../shared/reference/torch_policy_bench.py`), with and without frame sharing.
+//!
+//! `cargo run --release -p rl-policy --example bench_fast -- [--train-batch 640]
+//! [--chunk-len 32] [--envs 16] [--reps 5] [--torch-json FILE]...`
+//!
+//! - batch-1 inference: one 3-frame observation, one thread, nothing cached (every frame
+//!   encoded), and again with the rollout cache (one new frame per call);
+//! - rollout inference: `--envs` streams stepped together, one new frame each per step,
+//!   on rayon's pool (all cores), with and without the cache;
+//! - the training step: forward + backward + Adam on the stand-in loss of the PyTorch
+//!   bench, minibatch `--train-batch`, made of runs of `--chunk-len` consecutive steps
+//!   (frames shared) and of independent observations (nothing shared: PyTorch's work);
+//! - the process's peak resident memory after all of it.
+//!
+//! With `--torch-json` (files written by `torch_policy_bench.py`, run just before on the
+//! same machine) it prints the ratios. The last line is
+//! `train_samples_per_s=.. infer_b1_ms=.. rollout_obs_per_s=.. peak_mem_mb=..`.
+
+use std::time::Instant;
+
+use rand::{Rng, SeedableRng};
+use rl_policy::train_step::{BenchBatch, adam, bench_step, peak_rss_mb};
+use rl_policy::*;
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    v[v.len() / 2]
+}
+
+struct Args(Vec<String>);
+
+impl Args {
+    fn usize(&self, name: &str, default: usize) -> usize {
+        self.0
+            .iter()
+            .position(|a| a == name)
+            .and_then(|i| self.0.get(i + 1))
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(default)
+    }
+    fn all(&self, name: &str) -> Vec<String> {
+        self.0
+            .windows(2)
+            .filter(|w| w[0] == name)
+            .map(|w| w[1].clone())
+            .collect()
+    }
+}
+
+/// `envs` frame streams: `frames` random frames each, advanced one frame per step.
+struct Streams {
+    per: usize,
+    f: usize,
+    envs: usize,
+    pool: Vec<f32>,
+    t: usize,
+}
+
+impl Streams {
+    fn new(cfg: &TrackerNetConfig, envs: usize, seed: u64) -> Self {
+        let per = cfg.channels * cfg.image_size * cfg.image_size;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        // 64 distinct frames per stream, cycled.
+        let pool = (0..envs * 64 * per).map(|_| rng.random::<f32>()).collect();
+        Self {
+            per,
+            f: cfg.frames,
+            envs,
+            pool,
+            t: 0,
+        }
+    }
+
+    fn next(&mut self, cfg: &TrackerNetConfig) -> Result<Tensor> {
+        self.t += 1;
+        let mut v = Vec::with_capacity(self.envs * self.f * self.per);
+        for e in 0..self.envs {
+            for k in 0..self.f {
+                let i = (self.t + k) % 64;
+                let start = (e * 64 + i) * self.per;
+                v.extend_from_slice(&self.pool[start..start + self.per]);
+            }
+        }
+        let s = cfg.image_size;
+        Ok(Tensor::from_vec(
+            v,
+            (self.envs, self.f, cfg.channels, s, s),
+            &Device::Cpu,
+        )?)
+    }
+}
+
+fn main() -> Result<()> {
+    let args = Args(std::env::args().collect());
+    let train_batch = args.usize("--train-batch", 640);
+    let chunk_len = args.usize("--chunk-len", 32);
+    let envs = args.usize("--envs", 16);
+    let reps = args.usize("--reps", 5).max(1);
+    let cfg = TrackerNetConfig::default();
+    let net = FastNet::new(cfg, 0)?;
+    println!(
+        "parameters={} threads={} avx512f={}",
+        net.parameter_count(),
+        rayon::current_num_threads(),
+        std::is_x86_feature_detected!("avx512f")
+    );
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+
+    // Batch-1 inference on one core.
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .map_err(|e| Error::Shape {
+            what: "thread pool",
+            expected: "one thread".into(),
+            got: e.to_string(),
+        })?;
+    let (infer_b1_ms, infer_b1_cached_ms) = one.install(|| -> Result<(f64, f64)> {
+        net.set_options(FastOptions {
+            share_frames: true,
+            cache_frames: false,
+        });
+        let x = BenchBatch::random(&net.to_reference()?, 1, 1, &Device::Cpu)?.obs;
+        for _ in 0..20 {
+            net.forward(&x, BnMode::Eval)?;
+        }
+        let mut t1 = Vec::new();
+        for _ in 0..reps {
+            let t = Instant::now();
+            for _ in 0..100 {
+                net.forward(&x, BnMode::Eval)?;
+            }
+            t1.push(t.elapsed().as_secs_f64() / 100.0);
+        }
+        net.set_options(FastOptions::default());
+        let mut s = Streams::new(&cfg, 1, 2);
+        let xs: Vec<Tensor> = (0..100).map(|_| s.next(&cfg)).collect::<Result<_>>()?;
+        let mut t2 = Vec::new();
+        for _ in 0..reps {
+            let t = Instant::now();
+            for x in &xs {
+                net.forward(x, BnMode::Eval)?;
+            }
+            t2.push(t.elapsed().as_secs_f64() / xs.len() as f64);
+        }
+        Ok((1e3 * median(t1), 1e3 * median(t2)))
+    })?;
+    println!(
+        "infer_b1_ms={infer_b1_ms:.3} (one core, all 3 frames encoded) infer_b1_cached_ms={infer_b1_cached_ms:.3} (one new frame per call)"
+    );
+
+    // Rollout inference: envs streams, stochastic actions.
+    let mut rollout = |cache: bool| -> Result<f64> {
+        net.set_options(FastOptions {
+            share_frames: true,
+            cache_frames: cache,
+        });
+        let mut s = Streams::new(&cfg, envs, 3);
+        let steps = 40;
+        let xs: Vec<Tensor> = (0..steps).map(|_| s.next(&cfg)).collect::<Result<_>>()?;
+        net.act(&xs[0], Sampling::Stochastic, &mut rng)?;
+        let mut r = Vec::new();
+        for _ in 0..reps.min(3) {
+            let t = Instant::now();
+            for x in &xs {
+                net.act(x, Sampling::Stochastic, &mut rng)?;
+            }
+            r.push((steps * envs) as f64 / t.elapsed().as_secs_f64());
+        }
+        Ok(median(r))
+    };
+    let rollout_cached = rollout(true)?;
+    let rollout_plain = rollout(false)?;
+    net.set_options(FastOptions::default());
+    println!(
+        "rollout_obs_per_s={rollout_cached:.0} (frame cache, {envs} envs) rollout_uncached_obs_per_s={rollout_plain:.0}"
+    );
+
+    // The training step.
+    let mut train = |chunk: usize| -> Result<f64> {
+        let mut opt = adam(&net, 5e-5)?;
+        let batch = BenchBatch::chunked(&cfg, train_batch, chunk, 3, &Device::Cpu)?;
+        bench_step(&net, &mut opt, &batch)?;
+        let mut ts = Vec::new();
+        for _ in 0..reps {
+            let t = Instant::now();
+            bench_step(&net, &mut opt, &batch)?;
+            ts.push(t.elapsed().as_secs_f64());
+        }
+        Ok(train_batch as f64 / median(ts))
+    };
+    let train_shared = train(chunk_len)?;
+    let train_plain = train(1)?;
+    let peak = peak_rss_mb().unwrap_or(f64::NAN);
+    println!(
+        "train_unshared_samples_per_s={train_plain:.1} (independent observations) train_samples_per_s={train_shared:.1} (runs of {chunk_len} steps) minibatch={train_batch}"
+    );
+
+    for path in args.all("--torch-json") {
+        let text = std::fs::read_to_string(&path).map_err(|e| Error::Io {
+            path: path.clone(),
+            source: e,
+        })?;
+        let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| Error::Checkpoint {
+            path: path.clone(),
+            message: e.to_string(),
+        })?;
+        let key = format!("train_b{train_batch}");
+        let t_train = v[&key]["items_per_s_median"]
+            .as_f64()
+            .or_else(|| v[&key]["median_s"].as_f64().map(|s| train_batch as f64 / s));
+        let t_b1 = v["infer_b1"]["latency_ms_median"].as_f64();
+        let t_b64 = v["infer_b64"]["median_s"].as_f64().map(|s| 64.0 / s);
+        let label = format!(
+            "torch{}{}",
+            if v["compile"].as_bool() == Some(true) {
+                "-compile"
+            } else {
+                "-eager"
+            },
+            v["threads"]
+                .as_u64()
+                .map(|t| format!("-{t}t"))
+                .unwrap_or_default()
+        );
+        if let (Some(tt), Some(tb), Some(t64)) = (t_train, t_b1, t_b64) {
+            println!(
+                "{label}: train {tt:.1} samples/s (ours/theirs {:.2}x shared, {:.2}x unshared), infer_b1 {tb:.3} ms (theirs/ours {:.2}x), b64 {t64:.0} obs/s (our rollout {:.2}x)",
+                train_shared / tt,
+                train_plain / tt,
+                tb / infer_b1_ms,
+                rollout_cached / t64
+            );
+        } else {
+            println!("{label}: {path} lacks the expected fields");
+        }
+    }
+    println!(
+        "train_samples_per_s={train_shared:.1} infer_b1_ms={infer_b1_ms:.3} rollout_obs_per_s={rollout_cached:.0} peak_mem_mb={peak:.0}"
+    );
+    Ok(())
+}
