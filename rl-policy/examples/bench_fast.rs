@@ -39,6 +39,9 @@ impl Args {
             .and_then(|v| v.parse().ok())
             .unwrap_or(default)
     }
+    fn has(&self, name: &str) -> bool {
+        self.0.iter().any(|a| a == name)
+    }
     fn all(&self, name: &str) -> Vec<String> {
         self.0
             .windows(2)
@@ -170,6 +173,9 @@ fn main() -> Result<()> {
         }
         Ok(median(r))
     };
+    if args.has("--b1-only") {
+        return Ok(());
+    }
     let rollout_cached = rollout(true)?;
     let rollout_plain = rollout(false)?;
     net.set_options(FastOptions::default());
@@ -178,7 +184,7 @@ fn main() -> Result<()> {
     );
 
     // The training step.
-    let mut train = |chunk: usize| -> Result<f64> {
+    let train = |chunk: usize| -> Result<f64> {
         let mut opt = adam(&net, 5e-5)?;
         let batch = BenchBatch::chunked(&cfg, train_batch, chunk, 3, &Device::Cpu)?;
         bench_step(&net, &mut opt, &batch)?;

@@ -27,6 +27,7 @@
 
 mod gemm;
 pub mod layout;
+mod simd;
 mod spatial;
 mod temporal;
 

@@ -8,6 +8,23 @@
 
 use super::Dims;
 use super::gemm::{Mat, matmul};
+use super::simd::dispatch;
+
+dispatch! {
+    /// Conv1a + ReLU on one frame, adding `weight * sum r` and `weight * sum r^2` per
+    /// channel (batch-norm's batch statistics).
+    pub(crate) fn conv_stats => conv_stats_imp(d: &Dims, w1aug: &[f32], frame: &[f32], s: &mut SpatialScratch, weight: f64, sum: &mut [f64], sumsq: &mut [f64])
+}
+
+dispatch! {
+    /// The encoder's forward pass on one frame (see `forward_imp`).
+    pub(crate) fn forward => forward_imp(d: &Dims, p: &EncParams, frame: &[f32], s: &mut SpatialScratch, z: &mut [f32])
+}
+
+dispatch! {
+    /// The encoder's backward pass on one frame (see `backward_imp`).
+    pub(crate) fn backward => backward_imp(d: &Dims, p: &EncParams, s: &mut SpatialScratch, dz: &[f32], mult: f32, train: bool, acc: &mut EncGrads)
+}
 
 /// The encoder's weights, arranged for the kernels, with the batch-norm affine folded in.
 #[derive(Debug, Clone, Default)]
@@ -129,7 +146,8 @@ pub(crate) struct SpatialScratch {
     h: Vec<f32>,
     u: Vec<f32>,
     mx: Vec<f32>,
-    amax: Vec<u16>,
+    /// The channel of the max, as a float (so the select vectorises with the max).
+    amax: Vec<f32>,
     s: Vec<f32>,
     avg_c: Vec<f32>,
     max_c: Vec<f32>,
@@ -159,7 +177,7 @@ impl SpatialScratch {
             h: vec![0.0; c * hw],
             u: vec![0.0; 10 * hw],
             mx: vec![0.0; hw],
-            amax: vec![0; hw],
+            amax: vec![0.0; hw],
             s: vec![0.0; hw],
             avg_c: vec![0.0; c],
             max_c: vec![0.0; c],
@@ -183,7 +201,7 @@ impl SpatialScratch {
 
 /// Output range `[lo, hi)` of a 3x3 tap with offset `d` in {-1, 0, 1} on a side `n`: the
 /// positions whose neighbour at `+d` is inside.
-#[inline]
+#[inline(always)]
 fn span(d: isize, n: usize) -> (usize, usize) {
     match d {
         -1 => (1, n),
@@ -192,13 +210,77 @@ fn span(d: isize, n: usize) -> (usize, usize) {
     }
 }
 
-#[inline]
+/// `h = relu(pre) * a + b`; returns `(sum h, max h)`, summed in 16 lanes.
+#[inline(always)]
+fn bn_relu(pre: &[f32], h: &mut [f32], a: f32, b: f32) -> (f32, f32) {
+    const L: usize = 16;
+    let mut sum = [0f32; L];
+    let mut mx = [f32::NEG_INFINITY; L];
+    let mut pc = pre.chunks_exact(L);
+    let mut hc = h.chunks_exact_mut(L);
+    for (p, o) in (&mut pc).zip(&mut hc) {
+        for l in 0..L {
+            let v = p[l].max(0.0) * a + b;
+            o[l] = v;
+            sum[l] += v;
+            mx[l] = mx[l].max(v);
+        }
+    }
+    let (mut s, mut m) = (
+        sum.iter().sum::<f32>(),
+        mx.iter().fold(f32::NEG_INFINITY, |x, &y| x.max(y)),
+    );
+    for (&p, o) in pc.remainder().iter().zip(hc.into_remainder()) {
+        let v = p.max(0.0) * a + b;
+        *o = v;
+        s += v;
+        m = m.max(v);
+    }
+    (s, m)
+}
+
+/// Sum in 16 lanes (vectorises; a plain fold of floats does not).
+#[inline(always)]
+pub(crate) fn lane_sum(x: &[f32]) -> f32 {
+    const L: usize = 16;
+    let mut acc = [0f32; L];
+    let mut it = x.chunks_exact(L);
+    for c in &mut it {
+        for l in 0..L {
+            acc[l] += c[l];
+        }
+    }
+    acc.iter().sum::<f32>() + it.remainder().iter().sum::<f32>()
+}
+
+/// Dot product in 16 lanes.
+#[inline(always)]
+pub(crate) fn lane_dot(x: &[f32], y: &[f32]) -> f32 {
+    const L: usize = 16;
+    let mut acc = [0f32; L];
+    let mut ix = x.chunks_exact(L);
+    let mut iy = y.chunks_exact(L);
+    for (a, b) in (&mut ix).zip(&mut iy) {
+        for l in 0..L {
+            acc[l] += a[l] * b[l];
+        }
+    }
+    acc.iter().sum::<f32>()
+        + ix.remainder()
+            .iter()
+            .zip(iy.remainder())
+            .map(|(a, b)| a * b)
+            .sum::<f32>()
+}
+
+#[inline(always)]
 fn sigmoid(x: f32) -> f32 {
     1.0 / (1.0 + (-x).exp())
 }
 
 /// im2col for a 3x3 convolution with zero padding 1: rows `(ch, ky, kx)` then a row of ones
 /// (the bias), each `n * n` long.
+#[inline(always)]
 fn im2col3(frame: &[f32], ci: usize, n: usize, col: &mut [f32]) {
     let hw = n * n;
     for ch in 0..ci {
@@ -227,7 +309,8 @@ fn im2col3(frame: &[f32], ci: usize, n: usize, col: &mut [f32]) {
 
 /// Conv1a + ReLU on one frame, adding `weight * sum r` and `weight * sum r^2` per channel
 /// (batch-norm's batch statistics).
-pub(crate) fn conv_stats(
+#[inline(always)]
+fn conv_stats_imp(
     d: &Dims,
     w1aug: &[f32],
     frame: &[f32],
@@ -246,8 +329,18 @@ pub(crate) fn conv_stats(
         false,
     );
     for c in 0..d.c {
-        let (mut a, mut b) = (0f32, 0f32);
-        for &x in &s.pre[c * d.hw..(c + 1) * d.hw] {
+        let pre = &s.pre[c * d.hw..(c + 1) * d.hw];
+        const L: usize = 16;
+        let (mut a, mut b) = ([0f32; L], [0f32; L]);
+        for ch in pre.chunks_exact(L) {
+            for l in 0..L {
+                let r = ch[l].max(0.0);
+                a[l] += r;
+                b[l] += r * r;
+            }
+        }
+        let (mut a, mut b) = (a.iter().sum::<f32>(), b.iter().sum::<f32>());
+        for &x in pre.chunks_exact(L).remainder() {
             let r = x.max(0.0);
             a += r;
             b += r * r;
@@ -259,13 +352,8 @@ pub(crate) fn conv_stats(
 
 /// The encoder's forward pass on one frame (`Ci x n x n`), writing Z (`n x n`) and leaving
 /// in `s` what [`backward`] needs.
-pub(crate) fn forward(
-    d: &Dims,
-    p: &EncParams,
-    frame: &[f32],
-    s: &mut SpatialScratch,
-    z: &mut [f32],
-) {
+#[inline(always)]
+fn forward_imp(d: &Dims, p: &EncParams, frame: &[f32], s: &mut SpatialScratch, z: &mut [f32]) {
     let (c, hw, n) = (d.c, d.hw, d.side);
     // Conv1a + ReLU + BN.
     im2col3(frame, d.ci, n, &mut s.col1);
@@ -281,21 +369,10 @@ pub(crate) fn forward(
         let (a, b) = (p.bn_a[ch], p.bn_b[ch]);
         let pre = &s.pre[ch * hw..(ch + 1) * hw];
         let h = &mut s.h[ch * hw..(ch + 1) * hw];
-        let mut sum = 0f32;
-        for (hv, &x) in h.iter_mut().zip(pre) {
-            *hv = x.max(0.0) * a + b;
-            sum += *hv;
-        }
-        let (mut best, mut arg) = (f32::NEG_INFINITY, 0);
-        for (i, &v) in h.iter().enumerate() {
-            if v > best {
-                best = v;
-                arg = i;
-            }
-        }
+        let (sum, best) = bn_relu(pre, h, a, b);
         s.avg_c[ch] = sum / hw as f32;
         s.max_c[ch] = best;
-        s.argmax_c[ch] = arg;
+        s.argmax_c[ch] = h.iter().position(|&v| v == best).unwrap_or(0);
     }
     // Channel attention: the shared MLP on the average- and max-pooled descriptors.
     let mlp = |x: &[f32], hid: &mut [f32], out: &mut [f32], accumulate: bool| {
@@ -334,17 +411,17 @@ pub(crate) fn forward(
         1.0,
         false,
     );
-    // The channel max of the attended maps, and which channel gave it.
+    // The channel max of the attended maps, and which channel gave it (first on ties).
     s.mx.fill(f32::NEG_INFINITY);
     for ch in 0..c {
         let a = s.att[ch];
         let h = &s.h[ch * hw..(ch + 1) * hw];
+        let chf = ch as f32;
         for ((m, am), &hv) in s.mx.iter_mut().zip(s.amax.iter_mut()).zip(h) {
             let v = a * hv;
-            if v > *m {
-                *m = v;
-                *am = ch as u16;
-            }
+            let gt = v > *m;
+            *m = if gt { v } else { *m };
+            *am = if gt { chf } else { *am };
         }
     }
     // Spatial attention: 3x3 conv of [mean, max], sigmoid.
@@ -398,7 +475,8 @@ pub(crate) fn forward(
 /// mode), which are known only after every frame: `dpre = mask (alpha g + m (beta + delta
 /// xhat))` per channel, so the three sums `A1 = sum mask g col^T`, `A2 = sum m mask col^T`,
 /// `A3 = sum m mask xhat col^T` are accumulated here and combined at the end.
-pub(crate) fn backward(
+#[inline(always)]
+fn backward_imp(
     d: &Dims,
     p: &EncParams,
     s: &mut SpatialScratch,
@@ -409,7 +487,7 @@ pub(crate) fn backward(
 ) {
     let (c, hw, n) = (d.c, d.hw, d.side);
     // Conv3b: Z = b3 + sum_kk shift(U_kk * s).
-    acc.db3 += dz.iter().sum::<f32>();
+    acc.db3 += lane_sum(dz);
     let (ds, dmap_max) = s.ds.split_at_mut(hw);
     ds.fill(0.0);
     for ky in 0..3 {
@@ -439,7 +517,7 @@ pub(crate) fn backward(
         *v *= sv * (1.0 - sv);
     }
     let dpre_s = &*ds;
-    acc.dsab += dpre_s.iter().sum::<f32>();
+    acc.dsab += lane_sum(dpre_s);
     let du_mean = &mut s.du[9 * hw..];
     du_mean.fill(0.0);
     dmap_max.fill(0.0);
@@ -468,9 +546,9 @@ pub(crate) fn backward(
                     let g = &dpre_s[y * n + xlo..y * n + xhi];
                     let m = &map[base..base + len];
                     let dm = &mut dmap[base..base + len];
-                    for i in 0..len {
-                        dw += g[i] * m[i];
-                        dm[i] += w * g[i];
+                    dw += lane_dot(g, m);
+                    for (d, &gv) in dm.iter_mut().zip(g) {
+                        *d += w * gv;
                     }
                 }
                 acc.dsa[chn * 9 + ky * 3 + kx] += dw;
@@ -558,17 +636,23 @@ pub(crate) fn backward(
         let (blk_m, rest) = s.blk.split_at_mut(c * hw);
         let blk_m = &mut blk_m[ch * hw..(ch + 1) * hw];
         let blk_x = &mut rest[ch * hw..(ch + 1) * hw];
-        let (mut sg, mut sgx) = (0f32, 0f32);
-        for i in 0..hw {
-            let r = pre[i].max(0.0);
-            let xhat = (r - mu) * inv;
-            sg += g[i];
-            sgx += g[i] * xhat;
-            let mask = if pre[i] > 0.0 { 1.0 } else { 0.0 };
-            g[i] *= mask;
-            blk_m[i] = mask;
-            blk_x[i] = mask * xhat;
+        const L: usize = 16;
+        let (mut sg, mut sgx) = ([0f32; L], [0f32; L]);
+        for i0 in (0..hw).step_by(L) {
+            let n = L.min(hw - i0);
+            for l in 0..n {
+                let i = i0 + l;
+                let r = pre[i].max(0.0);
+                let xhat = (r - mu) * inv;
+                sg[l] += g[i];
+                sgx[l] += g[i] * xhat;
+                let mask = if pre[i] > 0.0 { 1.0 } else { 0.0 };
+                g[i] *= mask;
+                blk_m[i] = mask;
+                blk_x[i] = mask * xhat;
+            }
         }
+        let (sg, sgx) = (sg.iter().sum::<f32>(), sgx.iter().sum::<f32>());
         acc.dbeta[ch] += sg;
         acc.dgamma[ch] += sgx;
     }

@@ -4,6 +4,17 @@
 
 use super::Dims;
 use super::gemm::{Mat, matmul};
+use super::simd::dispatch;
+
+dispatch! {
+    /// Forward pass for a chunk of samples (see `forward_imp`).
+    pub(crate) fn forward => forward_imp(d: &Dims, p: &TParams<'_>, z: ZSrc<'_>, s0: usize, count: usize, acts: &mut TActsChunk<'_>, sc: &mut TemporalScratch)
+}
+
+dispatch! {
+    /// Backward pass for a chunk of samples (see `backward_imp`).
+    pub(crate) fn backward => backward_imp(d: &Dims, p: &TParams<'_>, o: &TOffsets, z: ZSrc<'_>, s0: usize, count: usize, acts: &TActsRef<'_>, up: &TGrads<'_>, grad: &mut [f32], dz: &mut [f32], sc: &mut TemporalScratch)
+}
 
 /// The temporal encoder's and heads' weights: views into the flat parameter vector.
 pub(crate) struct TParams<'a> {
@@ -122,6 +133,7 @@ impl TemporalScratch {
 }
 
 /// im2col of a `ch x n x n` map for a `k x k` kernel with stride `st`, no padding.
+#[inline(always)]
 fn im2col(src: &[f32], ch: usize, n: usize, k: usize, st: usize, no: usize, col: &mut [f32]) {
     let hw = n * n;
     let cols = no * no;
@@ -146,6 +158,7 @@ fn im2col(src: &[f32], ch: usize, n: usize, k: usize, st: usize, no: usize, col:
 }
 
 /// The adjoint of [`im2col`]: accumulates `col` back onto `dst` (zeroed first).
+#[inline(always)]
 fn col2im(col: &[f32], ch: usize, n: usize, k: usize, st: usize, no: usize, dst: &mut [f32]) {
     let hw = n * n;
     let cols = no * no;
@@ -188,6 +201,7 @@ impl<'a> ZSrc<'a> {
     }
 }
 
+#[inline(always)]
 fn stack(d: &Dims, src: ZSrc<'_>, s: usize, t: &mut [f32]) {
     let hw = d.hw;
     let z = |k: usize| src.get(d, s, k);
@@ -206,6 +220,7 @@ fn stack(d: &Dims, src: ZSrc<'_>, s: usize, t: &mut [f32]) {
     }
 }
 
+#[inline(always)]
 fn add_bias_rows(x: &mut [f32], rows: usize, cols: usize, b: &[f32]) {
     for r in 0..rows {
         let bias = b[r];
@@ -216,6 +231,7 @@ fn add_bias_rows(x: &mut [f32], rows: usize, cols: usize, b: &[f32]) {
 }
 
 /// `y (S x out) = x (S x in) W^T + b`, row-major `W (out x in)`.
+#[inline(always)]
 fn linear(y: &mut [f32], x: &[f32], w: &[f32], b: &[f32], s: usize, inp: usize, out: usize) {
     matmul(
         y,
@@ -234,7 +250,8 @@ fn linear(y: &mut [f32], x: &[f32], w: &[f32], b: &[f32], s: usize, inp: usize, 
 
 /// Forward pass for samples `s0..s0 + count` of the batch; `z(s, k)` is frame `k` of
 /// sample `s`'s segmentation logits. Fills `acts` for those samples.
-pub(crate) fn forward(
+#[inline(always)]
+fn forward_imp(
     d: &Dims,
     p: &TParams<'_>,
     z: ZSrc<'_>,
@@ -322,6 +339,7 @@ pub(crate) struct TGrads<'a> {
     pub z: &'a [f32],
 }
 
+#[inline(always)]
 fn relu_mask(g: &mut [f32], act: &[f32]) {
     for (g, &a) in g.iter_mut().zip(act) {
         if a <= 0.0 {
@@ -330,6 +348,7 @@ fn relu_mask(g: &mut [f32], act: &[f32]) {
     }
 }
 
+#[inline(always)]
 fn add_col_sums(dst: &mut [f32], g: &[f32], rows: usize, cols: usize) {
     for r in 0..rows {
         for (o, &v) in dst.iter_mut().zip(&g[r * cols..(r + 1) * cols]) {
@@ -339,6 +358,7 @@ fn add_col_sums(dst: &mut [f32], g: &[f32], rows: usize, cols: usize) {
 }
 
 /// `dW += g^T x` (`g: S x out`, `x: S x in`) and `db += sum g`; `dx = g W` when asked.
+#[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn linear_back(
     grad: &mut [f32],
@@ -378,7 +398,8 @@ fn linear_back(
 /// parameter gradients into `grad` (flat layout, offsets `o`) and writes each sample's
 /// gradient of its frames' Z (`count x f x hw`) into `dz`.
 #[allow(clippy::too_many_arguments)]
-pub(crate) fn backward(
+#[inline(always)]
+fn backward_imp(
     d: &Dims,
     p: &TParams<'_>,
     o: &TOffsets,
@@ -506,7 +527,7 @@ pub(crate) fn backward(
             true,
         );
         for c in 0..d.wc {
-            grad[o.b4b + c] += sc.dw[c * nwn..(c + 1) * nwn].iter().sum::<f32>();
+            grad[o.b4b + c] += super::spatial::lane_sum(&sc.dw[c * nwn..(c + 1) * nwn]);
         }
         let dcol = &mut sc.dcol[..d.tc * k2 * nwn];
         matmul(
@@ -531,7 +552,7 @@ pub(crate) fn backward(
             true,
         );
         for c in 0..d.tc {
-            grad[o.b4a + c] += sc.da4[c * na..(c + 1) * na].iter().sum::<f32>();
+            grad[o.b4a + c] += super::spatial::lane_sum(&sc.da4[c * na..(c + 1) * na]);
         }
         let dcol = &mut sc.dcol[..d.cc * k2 * na];
         matmul(
