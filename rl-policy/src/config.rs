@@ -97,10 +97,12 @@ impl TrackerNetConfig {
                 return Err(invalid(field, format!("must be in 1..=4096, got {v}")));
             }
         }
-        if self.image_size < 2 * TEMPORAL_KERNEL + TEMPORAL_STRIDE || self.image_size > 1024 {
+        // Conv4a's output must be at least Conv4b's kernel: (n - 8) / 3 + 1 >= 8.
+        let min = TEMPORAL_KERNEL + TEMPORAL_STRIDE * (TEMPORAL_KERNEL - 1);
+        if self.image_size < min || self.image_size > 1024 {
             return Err(invalid(
                 "image_size",
-                format!("must be in 19..=1024, got {}", self.image_size),
+                format!("must be in {min}..=1024, got {}", self.image_size),
             ));
         }
         if !(self.init_log_std.is_finite() && self.init_log_std.abs() < 10.0) {

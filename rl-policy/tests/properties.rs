@@ -61,7 +61,7 @@ proptest! {
     }
 
     #[test]
-    fn invalid_configs_are_rejected(frames in 0usize..2, size in 0usize..19) {
+    fn invalid_configs_are_rejected(frames in 0usize..2, size in 0usize..29) {
         let bad = TrackerNetConfig { frames, ..TrackerNetConfig::default() };
         let ok = matches!(bad.validate(), Err(Error::InvalidConfig { .. }));
         prop_assert!(ok);

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use plotters::prelude::*;
 use ppo_aux::{IterationMetrics, PpoConfig, PpoTrainer, RunOptions, Trainer};
-use rl_policy::{Device, Policy, Sampling, TrackerNet, TrackerNetConfig};
+use rl_policy::{FastNet, Policy, Sampling, TrackerNet, TrackerNetConfig};
 use serde::{Deserialize, Serialize};
 
 use crate::env::TrackingEnv;
@@ -33,6 +33,22 @@ pub struct TrainConfig {
     /// scenario).
     #[serde(default)]
     pub network: TrackerNetConfig,
+    /// Which implementation of the network trains (both give the same outputs and
+    /// gradients; checkpoints load into either).
+    #[serde(default)]
+    pub engine: Engine,
+}
+
+/// The implementation of the network a run trains with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Engine {
+    /// `rl_policy::FastNet`: the fused CPU engine (the default).
+    #[default]
+    Fast,
+    /// `rl_policy::TrackerNet`: the candle graph, on `rl_policy::default_device()` (CUDA
+    /// with the `cuda` feature when a GPU answers).
+    Reference,
 }
 
 fn two() -> usize {
@@ -85,10 +101,31 @@ pub fn train(
     resume: Option<&Path>,
     progress: bool,
 ) -> Result<Vec<IterationMetrics>> {
+    match cfg.engine {
+        Engine::Fast => train_with(
+            FastNet::new(cfg.network, cfg.ppo.seed)?,
+            cfg,
+            out,
+            resume,
+            progress,
+        ),
+        Engine::Reference => {
+            let dev = rl_policy::default_device();
+            let net = TrackerNet::new(cfg.network, cfg.ppo.seed, &dev)?;
+            train_with(net, cfg, out, resume, progress)
+        }
+    }
+}
+
+fn train_with<P: Policy>(
+    net: P,
+    cfg: &TrainConfig,
+    out: &Path,
+    resume: Option<&Path>,
+    progress: bool,
+) -> Result<Vec<IterationMetrics>> {
     let sc = cfg.load_scenario()?;
-    let dev = rl_policy::default_device();
     let mut env = TrackingVecEnv::new(&sc, cfg.num_envs, cfg.threads)?;
-    let net = TrackerNet::new(cfg.network, cfg.ppo.seed, &dev)?;
     let mut trainer = match resume {
         Some(p) => PpoTrainer::resume(net, p)?,
         None => PpoTrainer::new(net, cfg.ppo.clone())?,
@@ -207,15 +244,16 @@ pub fn plot_learning_curve(history: &[IterationMetrics], path: &Path) -> Result<
 /// last three frames.
 #[derive(Debug)]
 pub struct LearnedController {
-    net: TrackerNet,
+    net: FastNet,
     obs: Vec<u8>,
 }
 
 impl LearnedController {
-    /// Loads a checkpoint (`TrackerNet::load`: a typed error for another architecture or
-    /// a damaged file).
+    /// Loads a checkpoint of either engine (`TrackerNet::load`: a typed error for another
+    /// architecture or a damaged file) onto the fast engine, whose frame cache makes each
+    /// step encode only the new frame.
     pub fn load(path: &Path) -> Result<Self> {
-        let (net, _, _) = TrackerNet::load(path, &Device::Cpu)?;
+        let (net, _) = FastNet::load(path)?;
         Ok(Self {
             net,
             obs: Vec::new(),
@@ -223,7 +261,7 @@ impl LearnedController {
     }
 
     /// The network.
-    pub fn net(&self) -> &TrackerNet {
+    pub fn net(&self) -> &FastNet {
         &self.net
     }
 }

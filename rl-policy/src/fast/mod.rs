@@ -407,7 +407,7 @@ impl NetOp {
         let d = &e.d;
         let per_frame = d.ci * d.hw;
         let per_obs = d.f * per_frame;
-        if obs.len() % per_obs != 0 || flat.len() != e.layout.len {
+        if !obs.len().is_multiple_of(per_obs) || flat.len() != e.layout.len {
             candle_core::bail!("fast net: bad input sizes {} / {}", obs.len(), flat.len());
         }
         let b = obs.len() / per_obs;
@@ -495,6 +495,7 @@ impl NetOp {
                 };
             }
             hashes = (0..nu).map(|u| frame_hash(frame(u))).collect();
+            #[allow(clippy::needless_range_loop)]
             for u in 0..nu {
                 if let Some(slots) = cache.index.get(&hashes[u]) {
                     for &j in slots {
@@ -528,9 +529,9 @@ impl NetOp {
             cache.frames.clear();
             cache.z.clear();
             cache.index.clear();
-            for u in 0..nu {
+            for (u, &h) in hashes.iter().enumerate() {
                 cache.frames.extend_from_slice(frame(u));
-                cache.index.entry(hashes[u]).or_default().push(u);
+                cache.index.entry(h).or_default().push(u);
             }
             cache.z.extend_from_slice(&z);
         }

@@ -6,6 +6,9 @@
 //! `h1 = att * h` and `h2 = h1 * s` are never formed: Conv3b's nine taps and the channel
 //! mean come out of one product `U = G h` with `G = [w3 * att; att / C]` (10 x C).
 
+// Kernels index several parallel arrays with one counter.
+#![allow(clippy::needless_range_loop)]
+
 use super::Dims;
 use super::gemm::{Mat, matmul};
 use super::simd::dispatch;

@@ -2,6 +2,9 @@
 //! (Concat of Table A1), Conv4a + ReLU, Conv4b + Tanh (the map W), Fc1 + ReLU, the actor
 //! FC2a-c and the critic FC3a-b, forward and backward.
 
+// Kernels index several parallel arrays with one counter.
+#![allow(clippy::needless_range_loop)]
+
 use super::Dims;
 use super::gemm::{Mat, matmul};
 use super::simd::dispatch;
