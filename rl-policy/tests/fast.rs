@@ -339,15 +339,24 @@ fn finite_differences(mode: BnMode, part: &str) {
             .zip(&v)
             .map(|(g, v)| (*g as f64) * (*v as f64))
             .sum();
-        // Kinks (ReLU, max-pools) make the central difference's error O(eps), not
-        // O(eps^2): Richardson's extrapolation from eps and eps / 2 removes that term.
+        // Kinks (ReLU, max-pools) make the central difference's error O(eps), not O(eps^2):
+        // with eps 1e-3 it is still ~10% here, at 1e-4 (the f64 probe keeps rounding
+        // below that) a few tenths of a percent to ~1.5%.
         let central = |eps: f32| {
             let plus: Vec<f32> = theta.iter().zip(&v).map(|(t, d)| t + eps * d).collect();
             let minus: Vec<f32> = theta.iter().zip(&v).map(|(t, d)| t - eps * d).collect();
             (loss_at(&plus) - loss_at(&minus)) / (2.0 * eps as f64)
         };
-        let fd = 2.0 * central(1e-3) - central(2e-3);
-        let err = (fd - analytic).abs() / analytic.abs().max(1e-2);
+        let fd = central(1e-4);
+        // Relative to the derivative, or where it is small by cancellation, to the size its
+        // terms would sum to with random signs.
+        let typical: f64 = grad
+            .iter()
+            .zip(&v)
+            .map(|(g, v)| ((*g as f64) * (*v as f64)).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        let err = (fd - analytic).abs() / analytic.abs().max(typical);
         assert!(
             err < 3e-2,
             "{part} {mode:?} trial {trial}: finite difference {fd} vs backward {analytic}"
@@ -355,21 +364,13 @@ fn finite_differences(mode: BnMode, part: &str) {
     }
 }
 
-/// Open: on the small architecture the extrapolated central differences still differ from
-/// the backward pass (and the reference's candle autograd, which agrees with it to 1e-3) by
-/// 3-7%; whether ReLU and max-pool kinks explain it all is not settled (issue 8).
 #[test]
-#[ignore = "disagrees by 3-7%, under investigation (issue 8)"]
 fn the_encoder_backward_matches_finite_differences() {
     finite_differences(BnMode::Eval, "encoder");
     finite_differences(BnMode::Train, "encoder");
 }
 
-/// Open: on the small architecture the extrapolated central differences still differ from
-/// the backward pass (and the reference's candle autograd, which agrees with it to 1e-3) by
-/// 3-7%; whether ReLU and max-pool kinks explain it all is not settled (issue 8).
 #[test]
-#[ignore = "disagrees by 3-7%, under investigation (issue 8)"]
 fn the_temporal_backward_matches_finite_differences() {
     finite_differences(BnMode::Eval, "temporal");
     finite_differences(BnMode::Train, "temporal");
@@ -505,12 +506,14 @@ mod properties {
     use proptest::prelude::*;
 
     proptest! {
-        #![proptest_config(ProptestConfig { cases: 6, ..ProptestConfig::default() })]
+        #![proptest_config(ProptestConfig { cases: 8, ..ProptestConfig::default() })]
 
         /// Any architecture the config accepts: the same outputs and gradients as the
-        /// reference, in evaluation mode. (In training mode some small architectures differ
-        /// by a few percent in Conv1a's gradient; open in issue 8 — suspected: a channel
-        /// that is zero over a whole frame, whose max-pool ties.)
+        /// reference, in evaluation mode. Training mode is left to the default architecture's
+        /// tests: on some tiny ones (one input channel, 29-pixel frames) Conv1a's bias has a
+        /// true gradient of zero (batch norm removes it; central differences give ~1e-3)
+        /// that both implementations return as rounding noise of the gradient's own size
+        /// (-11.5 and -12.8 in one case), so there is nothing to compare.
         #[test]
         fn the_fast_engine_is_the_reference_for_any_architecture(
             frames in 2usize..4, channels in 1usize..4, image_size in 29usize..40,

@@ -629,6 +629,8 @@ fn backward_imp(
         for v in row.iter_mut() {
             *v += da;
         }
+        // One pixel takes the max-pool's gradient on ties, as PyTorch's
+        // adaptive_max_pool2d does (candle's max gives it to every tied pixel).
         row[s.argmax_c[ch]] += s.dpool_max[ch];
     }
     // Batch norm and ReLU: g = dL/dy; gamma and beta; the three Conv1a sums.
