@@ -213,33 +213,49 @@ fn span(d: isize, n: usize) -> (usize, usize) {
     }
 }
 
-/// `h = relu(pre) * a + b`; returns `(sum h, max h)`, summed in 16 lanes.
+/// `h = relu(pre) * a + b`; returns `(sum h, max h, first index of the max)`, in 16
+/// lanes (the index is kept as a float so the select vectorises with the max).
 #[inline(always)]
-fn bn_relu(pre: &[f32], h: &mut [f32], a: f32, b: f32) -> (f32, f32) {
+fn bn_relu(pre: &[f32], h: &mut [f32], a: f32, b: f32) -> (f32, f32, usize) {
     const L: usize = 16;
     let mut sum = [0f32; L];
     let mut mx = [f32::NEG_INFINITY; L];
+    let mut idx = [0f32; L];
     let mut pc = pre.chunks_exact(L);
     let mut hc = h.chunks_exact_mut(L);
+    let mut base = 0f32;
     for (p, o) in (&mut pc).zip(&mut hc) {
         for l in 0..L {
-            let v = p[l].max(0.0) * a + b;
+            let r = if p[l] > 0.0 { p[l] } else { 0.0 };
+            let v = r * a + b;
             o[l] = v;
             sum[l] += v;
-            mx[l] = mx[l].max(v);
+            let gt = v > mx[l];
+            mx[l] = if gt { v } else { mx[l] };
+            idx[l] = if gt { base + l as f32 } else { idx[l] };
+        }
+        base += L as f32;
+    }
+    let mut s = sum.iter().sum::<f32>();
+    let (mut m, mut at) = (f32::NEG_INFINITY, usize::MAX);
+    for l in 0..L {
+        let i = idx[l] as usize;
+        if mx[l] > m || (mx[l] == m && i < at) {
+            m = mx[l];
+            at = i;
         }
     }
-    let (mut s, mut m) = (
-        sum.iter().sum::<f32>(),
-        mx.iter().fold(f32::NEG_INFINITY, |x, &y| x.max(y)),
-    );
-    for (&p, o) in pc.remainder().iter().zip(hc.into_remainder()) {
+    let start = pre.len() - pc.remainder().len();
+    for (k, (&p, o)) in pc.remainder().iter().zip(hc.into_remainder()).enumerate() {
         let v = p.max(0.0) * a + b;
         *o = v;
         s += v;
-        m = m.max(v);
+        if v > m {
+            m = v;
+            at = start + k;
+        }
     }
-    (s, m)
+    (s, m, if at == usize::MAX { 0 } else { at })
 }
 
 /// Sum in 16 lanes (vectorises; a plain fold of floats does not).
@@ -372,10 +388,10 @@ fn forward_imp(d: &Dims, p: &EncParams, frame: &[f32], s: &mut SpatialScratch, z
         let (a, b) = (p.bn_a[ch], p.bn_b[ch]);
         let pre = &s.pre[ch * hw..(ch + 1) * hw];
         let h = &mut s.h[ch * hw..(ch + 1) * hw];
-        let (sum, best) = bn_relu(pre, h, a, b);
+        let (sum, best, at) = bn_relu(pre, h, a, b);
         s.avg_c[ch] = sum / hw as f32;
         s.max_c[ch] = best;
-        s.argmax_c[ch] = h.iter().position(|&v| v == best).unwrap_or(0);
+        s.argmax_c[ch] = at;
     }
     // Channel attention: the shared MLP on the average- and max-pooled descriptors.
     let mlp = |x: &[f32], hid: &mut [f32], out: &mut [f32], accumulate: bool| {

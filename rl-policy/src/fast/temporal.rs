@@ -103,6 +103,7 @@ pub(crate) struct TemporalScratch {
     dw: Vec<f32>,
     da4: Vec<f32>,
     dt: Vec<f32>,
+    phase: Vec<f32>,
     // Per chunk of samples.
     dm: Vec<f32>,
     d1: Vec<f32>,
@@ -125,6 +126,7 @@ impl TemporalScratch {
             dw: vec![0.0; d.flat_w],
             da4: vec![0.0; d.tc * na],
             dt: vec![0.0; d.cc * d.hw],
+            phase: vec![0.0; d.cc * d.side * d.stride * d.side.div_ceil(d.stride)],
             dm: vec![0.0; chunk * d.a],
             d1: vec![0.0; chunk * d.h1],
             d0: vec![0.0; chunk * d.h0],
@@ -135,24 +137,47 @@ impl TemporalScratch {
     }
 }
 
-/// im2col of a `ch x n x n` map for a `k x k` kernel with stride `st`, no padding.
+/// im2col of a `ch x n x n` map for a `k x k` kernel with stride `st`, no padding. With a
+/// stride, each input row is first split into its `st` phases (`phase`, scratch), so every
+/// copy is a contiguous run of `no` values.
 #[inline(always)]
-fn im2col(src: &[f32], ch: usize, n: usize, k: usize, st: usize, no: usize, col: &mut [f32]) {
+fn im2col(
+    src: &[f32],
+    ch: usize,
+    n: usize,
+    k: usize,
+    st: usize,
+    no: usize,
+    col: &mut [f32],
+    phase: &mut [f32],
+) {
     let hw = n * n;
     let cols = no * no;
+    let pw = n.div_ceil(st);
+    if st > 1 {
+        for c in 0..ch {
+            for y in 0..n {
+                let row = &src[c * hw + y * n..c * hw + (y + 1) * n];
+                let out = &mut phase[(c * n + y) * st * pw..(c * n + y + 1) * st * pw];
+                for (x, &v) in row.iter().enumerate() {
+                    out[(x % st) * pw + x / st] = v;
+                }
+            }
+        }
+    }
     for c in 0..ch {
         for ky in 0..k {
             for kx in 0..k {
                 let row = &mut col[((c * k + ky) * k + kx) * cols..][..cols];
                 for oy in 0..no {
-                    let base = c * hw + (oy * st + ky) * n + kx;
                     let out = &mut row[oy * no..(oy + 1) * no];
+                    let y = oy * st + ky;
                     if st == 1 {
+                        let base = c * hw + y * n + kx;
                         out.copy_from_slice(&src[base..base + no]);
                     } else {
-                        for (ox, o) in out.iter_mut().enumerate() {
-                            *o = src[base + ox * st];
-                        }
+                        let base = (c * n + y) * st * pw + (kx % st) * pw + kx / st;
+                        out.copy_from_slice(&phase[base..base + no]);
                     }
                 }
             }
@@ -162,34 +187,58 @@ fn im2col(src: &[f32], ch: usize, n: usize, k: usize, st: usize, no: usize, col:
 
 /// The adjoint of [`im2col`]: accumulates `col` back onto `dst` (zeroed first).
 #[inline(always)]
-fn col2im(col: &[f32], ch: usize, n: usize, k: usize, st: usize, no: usize, dst: &mut [f32]) {
+fn col2im(
+    col: &[f32],
+    ch: usize,
+    n: usize,
+    k: usize,
+    st: usize,
+    no: usize,
+    dst: &mut [f32],
+    phase: &mut [f32],
+) {
     let hw = n * n;
     let cols = no * no;
-    dst[..ch * hw].fill(0.0);
+    let pw = n.div_ceil(st);
+    if st > 1 {
+        phase[..ch * n * st * pw].fill(0.0);
+    } else {
+        dst[..ch * hw].fill(0.0);
+    }
     for c in 0..ch {
         for ky in 0..k {
             for kx in 0..k {
                 let row = &col[((c * k + ky) * k + kx) * cols..][..cols];
                 for oy in 0..no {
-                    let base = c * hw + (oy * st + ky) * n + kx;
                     let src = &row[oy * no..(oy + 1) * no];
-                    if st == 1 {
-                        for (o, &v) in dst[base..base + no].iter_mut().zip(src) {
-                            *o += v;
-                        }
+                    let y = oy * st + ky;
+                    let out = if st == 1 {
+                        let base = c * hw + y * n + kx;
+                        &mut dst[base..base + no]
                     } else {
-                        for (ox, &v) in src.iter().enumerate() {
-                            dst[base + ox * st] += v;
-                        }
+                        let base = (c * n + y) * st * pw + (kx % st) * pw + kx / st;
+                        &mut phase[base..base + no]
+                    };
+                    for (o, &v) in out.iter_mut().zip(src) {
+                        *o += v;
                     }
+                }
+            }
+        }
+    }
+    if st > 1 {
+        for c in 0..ch {
+            for y in 0..n {
+                let ph = &phase[(c * n + y) * st * pw..(c * n + y + 1) * st * pw];
+                let out = &mut dst[c * hw + y * n..c * hw + (y + 1) * n];
+                for (x, o) in out.iter_mut().enumerate() {
+                    *o = ph[(x % st) * pw + x / st];
                 }
             }
         }
     }
 }
 
-/// The Concat of Table A1 for one sample: newest frame first, each followed by its
-/// difference with the frame before: `[z_{f-1}, z_{f-1} - z_{f-2}, ..., z_0]`.
 /// Each sample's frames' Z: distinct-frame maps and which one each `(sample, frame)` is.
 #[derive(Clone, Copy)]
 pub(crate) struct ZSrc<'a> {
@@ -267,7 +316,16 @@ fn forward_imp(
     let k2 = d.k * d.k;
     for i in 0..count {
         stack(d, z, s0 + i, &mut sc.t);
-        im2col(&sc.t, d.cc, d.side, d.k, d.stride, d.n4a, &mut sc.col4a);
+        im2col(
+            &sc.t,
+            d.cc,
+            d.side,
+            d.k,
+            d.stride,
+            d.n4a,
+            &mut sc.col4a,
+            &mut sc.phase,
+        );
         let a4 = &mut acts.a4[i * d.tc * na..(i + 1) * d.tc * na];
         matmul(
             a4,
@@ -281,7 +339,7 @@ fn forward_imp(
         for v in a4.iter_mut() {
             *v = v.max(0.0);
         }
-        im2col(a4, d.tc, d.n4a, d.k, 1, d.nw, &mut sc.col4b);
+        im2col(a4, d.tc, d.n4a, d.k, 1, d.nw, &mut sc.col4b, &mut sc.phase);
         let w = &mut acts.w[i * d.flat_w..(i + 1) * d.flat_w];
         matmul(
             w,
@@ -520,7 +578,7 @@ fn backward_imp(
             *g = u * (1.0 - wv * wv);
         }
         let a4 = &acts.a4[i * d.tc * na..(i + 1) * d.tc * na];
-        im2col(a4, d.tc, d.n4a, d.k, 1, d.nw, &mut sc.col4b);
+        im2col(a4, d.tc, d.n4a, d.k, 1, d.nw, &mut sc.col4b, &mut sc.phase);
         matmul(
             &mut grad[o.w4b..o.w4b + d.wc * d.tc * k2],
             d.tc * k2,
@@ -541,11 +599,20 @@ fn backward_imp(
             1.0,
             false,
         );
-        col2im(dcol, d.tc, d.n4a, d.k, 1, d.nw, &mut sc.da4);
+        col2im(dcol, d.tc, d.n4a, d.k, 1, d.nw, &mut sc.da4, &mut sc.phase);
         // Conv4a + ReLU.
         relu_mask(&mut sc.da4, a4);
         stack(d, z, s0 + i, &mut sc.t);
-        im2col(&sc.t, d.cc, d.side, d.k, d.stride, d.n4a, &mut sc.col4a);
+        im2col(
+            &sc.t,
+            d.cc,
+            d.side,
+            d.k,
+            d.stride,
+            d.n4a,
+            &mut sc.col4a,
+            &mut sc.phase,
+        );
         matmul(
             &mut grad[o.w4a..o.w4a + d.tc * d.cc * k2],
             d.cc * k2,
@@ -566,7 +633,16 @@ fn backward_imp(
             1.0,
             false,
         );
-        col2im(dcol, d.cc, d.side, d.k, d.stride, d.n4a, &mut sc.dt);
+        col2im(
+            dcol,
+            d.cc,
+            d.side,
+            d.k,
+            d.stride,
+            d.n4a,
+            &mut sc.dt,
+            &mut sc.phase,
+        );
         // The difference stack: back to each frame's Z, plus Z's own gradient.
         let hw = d.hw;
         let dzs = &mut dz[i * d.f * hw..(i + 1) * d.f * hw];
