@@ -517,6 +517,7 @@ impl NetOp {
                     return;
                 }
                 let mut w = e.worker();
+                w.sp.want_argmax = false;
                 for (j, zu) in zc.chunks_mut(d.hw).enumerate() {
                     if !have[lo + j] {
                         spatial::forward(d, &enc, frame(lo + j), &mut w.sp, zu);
@@ -674,6 +675,7 @@ impl NetOp {
                 let mut acc = EncGrads::new(d);
                 acc.zero();
                 let mut zbuf = vec![0f32; d.hw];
+                w.sp.want_argmax = true;
                 for u in ci * FRAME_CHUNK..((ci + 1) * FRAME_CHUNK).min(nu) {
                     spatial::forward(d, &enc, frame(u), &mut w.sp, &mut zbuf);
                     spatial::backward(

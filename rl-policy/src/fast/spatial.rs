@@ -166,6 +166,8 @@ pub(crate) struct SpatialScratch {
     ds: Vec<f32>,
     hd: Vec<f32>,
     datt: Vec<f32>,
+    /// Whether [`forward`] records the max-pool's argmax (the backward pass needs it).
+    pub want_argmax: bool,
     dpool_avg: Vec<f32>,
     dpool_max: Vec<f32>,
     dhid: Vec<f32>,
@@ -195,6 +197,7 @@ impl SpatialScratch {
             ds: vec![0.0; 2 * hw],
             hd: vec![0.0; c * 10],
             datt: vec![0.0; c],
+            want_argmax: false,
             dpool_avg: vec![0.0; c],
             dpool_max: vec![0.0; c],
             dhid: vec![0.0; d.ah],
@@ -213,49 +216,42 @@ fn span(d: isize, n: usize) -> (usize, usize) {
     }
 }
 
-/// `h = relu(pre) * a + b`; returns `(sum h, max h, first index of the max)`, in 16
-/// lanes (the index is kept as a float so the select vectorises with the max).
+/// `h = relu(pre) * a + b`; returns `(sum h, max h)`. Three simple sweeps over a row that
+/// sits in L1, each of which vectorises.
 #[inline(always)]
-fn bn_relu(pre: &[f32], h: &mut [f32], a: f32, b: f32) -> (f32, f32, usize) {
+fn bn_relu(pre: &[f32], h: &mut [f32], a: f32, b: f32) -> (f32, f32) {
+    for (o, &p) in h.iter_mut().zip(pre) {
+        *o = p.max(0.0) * a + b;
+    }
+    (lane_sum(h), lane_max(h))
+}
+
+/// Max in 16 lanes.
+#[inline(always)]
+fn lane_max(x: &[f32]) -> f32 {
     const L: usize = 16;
-    let mut sum = [0f32; L];
-    let mut mx = [f32::NEG_INFINITY; L];
-    let mut idx = [0f32; L];
-    let mut pc = pre.chunks_exact(L);
-    let mut hc = h.chunks_exact_mut(L);
-    let mut base = 0f32;
-    for (p, o) in (&mut pc).zip(&mut hc) {
+    let mut acc = [f32::NEG_INFINITY; L];
+    let mut it = x.chunks_exact(L);
+    for c in &mut it {
         for l in 0..L {
-            let r = if p[l] > 0.0 { p[l] } else { 0.0 };
-            let v = r * a + b;
-            o[l] = v;
-            sum[l] += v;
-            let gt = v > mx[l];
-            mx[l] = if gt { v } else { mx[l] };
-            idx[l] = if gt { base + l as f32 } else { idx[l] };
-        }
-        base += L as f32;
-    }
-    let mut s = sum.iter().sum::<f32>();
-    let (mut m, mut at) = (f32::NEG_INFINITY, usize::MAX);
-    for l in 0..L {
-        let i = idx[l] as usize;
-        if mx[l] > m || (mx[l] == m && i < at) {
-            m = mx[l];
-            at = i;
+            acc[l] = acc[l].max(c[l]);
         }
     }
-    let start = pre.len() - pc.remainder().len();
-    for (k, (&p, o)) in pc.remainder().iter().zip(hc.into_remainder()).enumerate() {
-        let v = p.max(0.0) * a + b;
-        *o = v;
-        s += v;
-        if v > m {
-            m = v;
-            at = start + k;
+    acc.iter()
+        .chain(it.remainder())
+        .fold(f32::NEG_INFINITY, |m, &v| m.max(v))
+}
+
+/// The first index where `x` equals `v` (0 if none), scanning 16 lanes at a time.
+#[inline(always)]
+fn first_index_of(x: &[f32], v: f32) -> usize {
+    const L: usize = 16;
+    for (i, c) in x.chunks(L).enumerate() {
+        if c.iter().fold(false, |acc, &y| acc | (y == v)) {
+            return i * L + c.iter().position(|&y| y == v).unwrap_or(0);
         }
     }
-    (s, m, if at == usize::MAX { 0 } else { at })
+    0
 }
 
 /// Sum in 16 lanes (vectorises; a plain fold of floats does not).
@@ -388,10 +384,15 @@ fn forward_imp(d: &Dims, p: &EncParams, frame: &[f32], s: &mut SpatialScratch, z
         let (a, b) = (p.bn_a[ch], p.bn_b[ch]);
         let pre = &s.pre[ch * hw..(ch + 1) * hw];
         let h = &mut s.h[ch * hw..(ch + 1) * hw];
-        let (sum, best, at) = bn_relu(pre, h, a, b);
+        let (sum, best) = bn_relu(pre, h, a, b);
         s.avg_c[ch] = sum / hw as f32;
         s.max_c[ch] = best;
-        s.argmax_c[ch] = at;
+        // Where the max is (first on ties), for the backward pass only.
+        s.argmax_c[ch] = if s.want_argmax {
+            first_index_of(h, best)
+        } else {
+            0
+        };
     }
     // Channel attention: the shared MLP on the average- and max-pooled descriptors.
     let mlp = |x: &[f32], hid: &mut [f32], out: &mut [f32], accumulate: bool| {

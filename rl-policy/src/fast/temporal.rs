@@ -104,6 +104,10 @@ pub(crate) struct TemporalScratch {
     da4: Vec<f32>,
     dt: Vec<f32>,
     phase: Vec<f32>,
+    /// Conv4b's output on the full-width grid (`wc x nw * n4a`), and Conv4a's output
+    /// padded by `k` values so that every full-width row of the im2col is in bounds.
+    wfull: Vec<f32>,
+    pad: Vec<f32>,
     // Per chunk of samples.
     dm: Vec<f32>,
     d1: Vec<f32>,
@@ -121,12 +125,14 @@ impl TemporalScratch {
         Self {
             t: vec![0.0; d.cc * d.hw],
             col4a: vec![0.0; d.cc * k2 * na],
-            col4b: vec![0.0; d.tc * k2 * nw],
-            dcol: vec![0.0; (d.cc * k2 * na).max(d.tc * k2 * nw)],
+            col4b: vec![0.0; d.tc * k2 * d.nw * d.n4a],
+            dcol: vec![0.0; (d.cc * k2 * na).max(d.tc * k2 * d.nw * d.n4a)],
             dw: vec![0.0; d.flat_w],
             da4: vec![0.0; d.tc * na],
             dt: vec![0.0; d.cc * d.hw],
             phase: vec![0.0; d.cc * d.side * d.stride * d.side.div_ceil(d.stride)],
+            wfull: vec![0.0; d.wc * d.nw * d.n4a],
+            pad: vec![0.0; d.tc * na + d.k],
             dm: vec![0.0; chunk * d.a],
             d1: vec![0.0; chunk * d.h1],
             d0: vec![0.0; chunk * d.h0],
@@ -239,6 +245,61 @@ fn col2im(
     }
 }
 
+/// im2col for a stride-1 `k x k` convolution computed on the full-width grid: output rows
+/// `0..no`, columns `0..n` (those `>= no` are garbage and cropped by the caller), so that
+/// each row of `col` is one contiguous run of `no * n` values of the (padded) input.
+#[inline(always)]
+fn im2col_wide(
+    src: &[f32],
+    ch: usize,
+    n: usize,
+    k: usize,
+    no: usize,
+    pad: &mut [f32],
+    col: &mut [f32],
+) {
+    let hw = n * n;
+    let len = no * n;
+    pad[..ch * hw].copy_from_slice(&src[..ch * hw]);
+    pad[ch * hw..ch * hw + k].fill(0.0);
+    for c in 0..ch {
+        for ky in 0..k {
+            for kx in 0..k {
+                let base = c * hw + ky * n + kx;
+                col[((c * k + ky) * k + kx) * len..][..len].copy_from_slice(&pad[base..base + len]);
+            }
+        }
+    }
+}
+
+/// The adjoint of [`im2col_wide`] (garbage columns must carry zero gradient).
+#[inline(always)]
+fn col2im_wide(
+    col: &[f32],
+    ch: usize,
+    n: usize,
+    k: usize,
+    no: usize,
+    pad: &mut [f32],
+    dst: &mut [f32],
+) {
+    let hw = n * n;
+    let len = no * n;
+    pad[..ch * hw + k].fill(0.0);
+    for c in 0..ch {
+        for ky in 0..k {
+            for kx in 0..k {
+                let base = c * hw + ky * n + kx;
+                let src = &col[((c * k + ky) * k + kx) * len..][..len];
+                for (o, &v) in pad[base..base + len].iter_mut().zip(src) {
+                    *o += v;
+                }
+            }
+        }
+    }
+    dst[..ch * hw].copy_from_slice(&pad[..ch * hw]);
+}
+
 /// Each sample's frames' Z: distinct-frame maps and which one each `(sample, frame)` is.
 #[derive(Clone, Copy)]
 pub(crate) struct ZSrc<'a> {
@@ -339,19 +400,25 @@ fn forward_imp(
         for v in a4.iter_mut() {
             *v = v.max(0.0);
         }
-        im2col(a4, d.tc, d.n4a, d.k, 1, d.nw, &mut sc.col4b, &mut sc.phase);
-        let w = &mut acts.w[i * d.flat_w..(i + 1) * d.flat_w];
+        im2col_wide(a4, d.tc, d.n4a, d.k, d.nw, &mut sc.pad, &mut sc.col4b);
+        let wide = d.nw * d.n4a;
         matmul(
-            w,
-            nw,
+            &mut sc.wfull,
+            wide,
             Mat::new(p.w4b, d.wc, d.tc * k2),
-            Mat::new(&sc.col4b, d.tc * k2, nw),
+            Mat::new(&sc.col4b, d.tc * k2, wide),
             1.0,
             false,
         );
-        add_bias_rows(w, d.wc, nw, p.b4b);
-        for v in w.iter_mut() {
-            *v = v.tanh();
+        let w = &mut acts.w[i * d.flat_w..(i + 1) * d.flat_w];
+        for c in 0..d.wc {
+            for oy in 0..d.nw {
+                let src = &sc.wfull[c * wide + oy * d.n4a..][..d.nw];
+                let out = &mut w[(c * d.nw + oy) * d.nw..][..d.nw];
+                for (o, &v) in out.iter_mut().zip(src) {
+                    *o = (v + p.b4b[c]).tanh();
+                }
+            }
         }
     }
     let n = count;
@@ -578,28 +645,37 @@ fn backward_imp(
             *g = u * (1.0 - wv * wv);
         }
         let a4 = &acts.a4[i * d.tc * na..(i + 1) * d.tc * na];
-        im2col(a4, d.tc, d.n4a, d.k, 1, d.nw, &mut sc.col4b, &mut sc.phase);
-        matmul(
-            &mut grad[o.w4b..o.w4b + d.wc * d.tc * k2],
-            d.tc * k2,
-            Mat::new(&sc.dw, d.wc, nwn),
-            Mat::new(&sc.col4b, d.tc * k2, nwn).t(),
-            1.0,
-            true,
-        );
         for c in 0..d.wc {
             grad[o.b4b + c] += super::spatial::lane_sum(&sc.dw[c * nwn..(c + 1) * nwn]);
         }
-        let dcol = &mut sc.dcol[..d.tc * k2 * nwn];
+        // The gradient on the full-width grid, zero in the garbage columns.
+        let wide = d.nw * d.n4a;
+        sc.wfull.fill(0.0);
+        for c in 0..d.wc {
+            for oy in 0..d.nw {
+                sc.wfull[c * wide + oy * d.n4a..][..d.nw]
+                    .copy_from_slice(&sc.dw[(c * d.nw + oy) * d.nw..][..d.nw]);
+            }
+        }
+        im2col_wide(a4, d.tc, d.n4a, d.k, d.nw, &mut sc.pad, &mut sc.col4b);
+        matmul(
+            &mut grad[o.w4b..o.w4b + d.wc * d.tc * k2],
+            d.tc * k2,
+            Mat::new(&sc.wfull, d.wc, wide),
+            Mat::new(&sc.col4b, d.tc * k2, wide).t(),
+            1.0,
+            true,
+        );
+        let dcol = &mut sc.dcol[..d.tc * k2 * wide];
         matmul(
             dcol,
-            nwn,
+            wide,
             Mat::new(p.w4b, d.wc, d.tc * k2).t(),
-            Mat::new(&sc.dw, d.wc, nwn),
+            Mat::new(&sc.wfull, d.wc, wide),
             1.0,
             false,
         );
-        col2im(dcol, d.tc, d.n4a, d.k, 1, d.nw, &mut sc.da4, &mut sc.phase);
+        col2im_wide(dcol, d.tc, d.n4a, d.k, d.nw, &mut sc.pad, &mut sc.da4);
         // Conv4a + ReLU.
         relu_mask(&mut sc.da4, a4);
         stack(d, z, s0 + i, &mut sc.t);
