@@ -121,7 +121,6 @@ impl TemporalScratch {
     pub fn new(d: &Dims, chunk: usize) -> Self {
         let k2 = d.k * d.k;
         let na = d.n4a * d.n4a;
-        let nw = d.nw * d.nw;
         Self {
             t: vec![0.0; d.cc * d.hw],
             col4a: vec![0.0; d.cc * k2 * na],
@@ -147,6 +146,7 @@ impl TemporalScratch {
 /// stride, each input row is first split into its `st` phases (`phase`, scratch), so every
 /// copy is a contiguous run of `no` values.
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn im2col(
     src: &[f32],
     ch: usize,
@@ -193,6 +193,7 @@ fn im2col(
 
 /// The adjoint of [`im2col`]: accumulates `col` back onto `dst` (zeroed first).
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn col2im(
     col: &[f32],
     ch: usize,
@@ -373,7 +374,7 @@ fn forward_imp(
     acts: &mut TActsChunk<'_>,
     sc: &mut TemporalScratch,
 ) {
-    let (na, nw) = (d.n4a * d.n4a, d.nw * d.nw);
+    let na = d.n4a * d.n4a;
     let k2 = d.k * d.k;
     for i in 0..count {
         stack(d, z, s0 + i, &mut sc.t);
