@@ -9,7 +9,7 @@
 //! no `(B x 32 x 64 x 64)` tensor is ever formed (the reference forms several).
 //!
 //! What makes it fast:
-//! - the spatial encoder runs frame by frame, fused ([`spatial`]): Conv1a's product, the
+//! - the spatial encoder runs frame by frame, fused (module `spatial`): Conv1a's product, the
 //!   batch-norm affine and ReLU in one sweep, the channel attention folded into Conv3b's
 //!   weights, and only Z (`H x W`) kept per frame;
 //! - each distinct frame of a batch is encoded once (consecutive steps of one environment
