@@ -27,6 +27,7 @@
 
 mod gemm;
 pub mod layout;
+mod rows;
 mod simd;
 mod spatial;
 mod temporal;

@@ -11,6 +11,7 @@
 
 use super::Dims;
 use super::gemm::{Mat, matmul};
+use super::rows::{self, Region};
 use super::simd::dispatch;
 
 dispatch! {
@@ -144,7 +145,11 @@ impl EncGrads {
 /// One worker's buffers for one frame (allocated once, reused for every frame).
 #[derive(Debug)]
 pub(crate) struct SpatialScratch {
-    col1: Vec<f32>,
+    /// The frame with a zero border of one pixel (`Ci x (n+2)^2`, plus 2 so the last tap's
+    /// window stays inside), Conv1a's taps as offsets into it, and its output window.
+    xpad: Vec<f32>,
+    offs1: Vec<usize>,
+    reg1: Region,
     pre: Vec<f32>,
     h: Vec<f32>,
     u: Vec<f32>,
@@ -177,7 +182,11 @@ impl SpatialScratch {
     pub fn new(d: &Dims) -> Self {
         let (c, hw) = (d.c, d.hw);
         Self {
-            col1: vec![0.0; d.k1 * hw],
+            xpad: vec![0.0; d.ci * (d.side + 2) * (d.side + 2) + 2],
+            offs1: (0..d.ci * 9)
+                .map(|r| (r / 9) * (d.side + 2) * (d.side + 2) + (r % 9 / 3) * (d.side + 2) + r % 3)
+                .collect(),
+            reg1: Region::new(d.side, d.side, d.side, d.side + 2),
             pre: vec![0.0; c * hw],
             h: vec![0.0; c * hw],
             u: vec![0.0; 10 * hw],
@@ -293,33 +302,26 @@ fn sigmoid(x: f32) -> f32 {
     1.0 / (1.0 + (-x).exp())
 }
 
-/// im2col for a 3x3 convolution with zero padding 1: rows `(ch, ky, kx)` then a row of ones
-/// (the bias), each `n * n` long.
+/// Conv1a (3x3, zero padding 1) with its bias into `s.pre`, straight from the padded frame.
 #[inline(always)]
-fn im2col3(frame: &[f32], ci: usize, n: usize, col: &mut [f32]) {
-    let hw = n * n;
-    for ch in 0..ci {
-        let src = &frame[ch * hw..(ch + 1) * hw];
-        for ky in 0..3 {
-            for kx in 0..3 {
-                let row = &mut col[(ch * 9 + ky * 3 + kx) * hw..][..hw];
-                let (dy, dx) = (ky as isize - 1, kx as isize - 1);
-                let (ylo, yhi) = span(dy, n);
-                let (xlo, xhi) = span(dx, n);
-                row[..ylo * n].fill(0.0);
-                row[yhi * n..].fill(0.0);
-                for y in ylo..yhi {
-                    let sy = (y as isize + dy) as usize;
-                    let out = &mut row[y * n..(y + 1) * n];
-                    out[..xlo].fill(0.0);
-                    out[xhi..].fill(0.0);
-                    let sx0 = (xlo as isize + dx) as usize;
-                    out[xlo..xhi].copy_from_slice(&src[sy * n + sx0..sy * n + sx0 + (xhi - xlo)]);
-                }
-            }
+fn conv1a(d: &Dims, w1aug: &[f32], frame: &[f32], s: &mut SpatialScratch) {
+    let (n, hw) = (d.side, d.hw);
+    let np = n + 2;
+    for ch in 0..d.ci {
+        for y in 0..n {
+            let dst = ch * np * np + (y + 1) * np + 1;
+            s.xpad[dst..dst + n].copy_from_slice(&frame[ch * hw + y * n..ch * hw + (y + 1) * n]);
         }
     }
-    col[ci * 9 * hw..(ci * 9 + 1) * hw].fill(1.0);
+    rows::fwd(
+        &mut s.pre, hw, w1aug, d.k1, d.c, &s.xpad, &s.offs1, &s.reg1, false,
+    );
+    for c in 0..d.c {
+        let b = w1aug[c * d.k1 + d.k1 - 1];
+        for v in &mut s.pre[c * hw..(c + 1) * hw] {
+            *v += b;
+        }
+    }
 }
 
 /// Conv1a + ReLU on one frame, adding `weight * sum r` and `weight * sum r^2` per channel
@@ -334,15 +336,7 @@ fn conv_stats_imp(
     sum: &mut [f64],
     sumsq: &mut [f64],
 ) {
-    im2col3(frame, d.ci, d.side, &mut s.col1);
-    matmul(
-        &mut s.pre,
-        d.hw,
-        Mat::new(w1aug, d.c, d.k1),
-        Mat::new(&s.col1, d.k1, d.hw),
-        1.0,
-        false,
-    );
+    conv1a(d, w1aug, frame, s);
     for c in 0..d.c {
         let pre = &s.pre[c * d.hw..(c + 1) * d.hw];
         const L: usize = 16;
@@ -371,15 +365,7 @@ fn conv_stats_imp(
 fn forward_imp(d: &Dims, p: &EncParams, frame: &[f32], s: &mut SpatialScratch, z: &mut [f32]) {
     let (c, hw, n) = (d.c, d.hw, d.side);
     // Conv1a + ReLU + BN.
-    im2col3(frame, d.ci, n, &mut s.col1);
-    matmul(
-        &mut s.pre,
-        hw,
-        Mat::new(&p.w1aug, c, d.k1),
-        Mat::new(&s.col1, d.k1, hw),
-        1.0,
-        false,
-    );
+    conv1a(d, &p.w1aug, frame, s);
     for ch in 0..c {
         let (a, b) = (p.bn_a[ch], p.bn_b[ch]);
         let pre = &s.pre[ch * hw..(ch + 1) * hw];
@@ -678,22 +664,37 @@ fn backward_imp(
         acc.dbeta[ch] += sg;
         acc.dgamma[ch] += sgx;
     }
-    matmul(
+    // Conv1a's weight sums straight from the padded frame; the bias column is the plain sum.
+    rows::dot(
         &mut acc.a1,
         d.k1,
-        Mat::new(&s.e, c, hw),
-        Mat::new(&s.col1, d.k1, hw).t(),
+        &s.e,
+        hw,
+        c,
+        &s.xpad,
+        &s.offs1,
+        &s.reg1,
         1.0,
         true,
     );
+    for ch in 0..c {
+        acc.a1[ch * d.k1 + d.k1 - 1] += lane_sum(&s.e[ch * hw..(ch + 1) * hw]);
+    }
     if train {
-        matmul(
+        rows::dot(
             &mut acc.a23,
             d.k1,
-            Mat::new(&s.blk, 2 * c, hw),
-            Mat::new(&s.col1, d.k1, hw).t(),
+            &s.blk,
+            hw,
+            2 * c,
+            &s.xpad,
+            &s.offs1,
+            &s.reg1,
             mult,
             true,
         );
+        for row in 0..2 * c {
+            acc.a23[row * d.k1 + d.k1 - 1] += mult * lane_sum(&s.blk[row * hw..(row + 1) * hw]);
+        }
     }
 }

@@ -7,6 +7,7 @@
 
 use super::Dims;
 use super::gemm::{Mat, matmul};
+use super::rows;
 use super::simd::dispatch;
 
 dispatch! {
@@ -98,7 +99,6 @@ impl TActs {
 pub(crate) struct TemporalScratch {
     t: Vec<f32>,
     col4a: Vec<f32>,
-    col4b: Vec<f32>,
     dcol: Vec<f32>,
     dw: Vec<f32>,
     da4: Vec<f32>,
@@ -108,6 +108,10 @@ pub(crate) struct TemporalScratch {
     /// padded by `k` values so that every full-width row of the im2col is in bounds.
     wfull: Vec<f32>,
     pad: Vec<f32>,
+    /// Conv4b's taps `(c, ky, kx)` as offsets into the padded Conv4a output, and its
+    /// output window (`nw x nw` of a row stride `n4a` input).
+    offs4b: Vec<usize>,
+    reg4b: rows::Region,
     // Per chunk of samples.
     dm: Vec<f32>,
     d1: Vec<f32>,
@@ -124,7 +128,6 @@ impl TemporalScratch {
         Self {
             t: vec![0.0; d.cc * d.hw],
             col4a: vec![0.0; d.cc * k2 * na],
-            col4b: vec![0.0; d.tc * k2 * d.nw * d.n4a],
             dcol: vec![0.0; (d.cc * k2 * na).max(d.tc * k2 * d.nw * d.n4a)],
             dw: vec![0.0; d.flat_w],
             da4: vec![0.0; d.tc * na],
@@ -132,6 +135,10 @@ impl TemporalScratch {
             phase: vec![0.0; d.cc * d.side * d.stride * d.side.div_ceil(d.stride)],
             wfull: vec![0.0; d.wc * d.nw * d.n4a],
             pad: vec![0.0; d.tc * na + d.k],
+            offs4b: (0..d.tc * k2)
+                .map(|r| (r / k2) * na + (r % k2 / d.k) * d.n4a + r % d.k)
+                .collect(),
+            reg4b: rows::Region::new(d.nw, d.nw, d.nw, d.n4a),
             dm: vec![0.0; chunk * d.a],
             d1: vec![0.0; chunk * d.h1],
             d0: vec![0.0; chunk * d.h0],
@@ -246,34 +253,9 @@ fn col2im(
     }
 }
 
-/// im2col for a stride-1 `k x k` convolution computed on the full-width grid: output rows
-/// `0..no`, columns `0..n` (those `>= no` are garbage and cropped by the caller), so that
-/// each row of `col` is one contiguous run of `no * n` values of the (padded) input.
-#[inline(always)]
-fn im2col_wide(
-    src: &[f32],
-    ch: usize,
-    n: usize,
-    k: usize,
-    no: usize,
-    pad: &mut [f32],
-    col: &mut [f32],
-) {
-    let hw = n * n;
-    let len = no * n;
-    pad[..ch * hw].copy_from_slice(&src[..ch * hw]);
-    pad[ch * hw..ch * hw + k].fill(0.0);
-    for c in 0..ch {
-        for ky in 0..k {
-            for kx in 0..k {
-                let base = c * hw + ky * n + kx;
-                col[((c * k + ky) * k + kx) * len..][..len].copy_from_slice(&pad[base..base + len]);
-            }
-        }
-    }
-}
-
-/// The adjoint of [`im2col_wide`] (garbage columns must carry zero gradient).
+/// The adjoint of a stride-1 `k x k` im2col on the full-width grid (output rows `0..no`,
+/// columns `0..n`, each im2col row one contiguous run of `no * n` values of the input
+/// padded by `k`): accumulates `col` onto `dst`. Garbage columns must carry zero gradient.
 #[inline(always)]
 fn col2im_wide(
     col: &[f32],
@@ -401,24 +383,23 @@ fn forward_imp(
         for v in a4.iter_mut() {
             *v = v.max(0.0);
         }
-        im2col_wide(a4, d.tc, d.n4a, d.k, d.nw, &mut sc.pad, &mut sc.col4b);
-        let wide = d.nw * d.n4a;
-        matmul(
-            &mut sc.wfull,
-            wide,
-            Mat::new(p.w4b, d.wc, d.tc * k2),
-            Mat::new(&sc.col4b, d.tc * k2, wide),
-            1.0,
+        sc.pad[..d.tc * na].copy_from_slice(a4);
+        sc.pad[d.tc * na..].fill(0.0);
+        let w = &mut acts.w[i * d.flat_w..(i + 1) * d.flat_w];
+        rows::fwd(
+            w,
+            d.nw * d.nw,
+            p.w4b,
+            d.tc * k2,
+            d.wc,
+            &sc.pad,
+            &sc.offs4b,
+            &sc.reg4b,
             false,
         );
-        let w = &mut acts.w[i * d.flat_w..(i + 1) * d.flat_w];
         for c in 0..d.wc {
-            for oy in 0..d.nw {
-                let src = &sc.wfull[c * wide + oy * d.n4a..][..d.nw];
-                let out = &mut w[(c * d.nw + oy) * d.nw..][..d.nw];
-                for (o, &v) in out.iter_mut().zip(src) {
-                    *o = (v + p.b4b[c]).tanh();
-                }
+            for v in &mut w[c * d.nw * d.nw..(c + 1) * d.nw * d.nw] {
+                *v = (*v + p.b4b[c]).tanh();
             }
         }
     }
@@ -658,12 +639,17 @@ fn backward_imp(
                     .copy_from_slice(&sc.dw[(c * d.nw + oy) * d.nw..][..d.nw]);
             }
         }
-        im2col_wide(a4, d.tc, d.n4a, d.k, d.nw, &mut sc.pad, &mut sc.col4b);
-        matmul(
+        sc.pad[..d.tc * na].copy_from_slice(a4);
+        sc.pad[d.tc * na..].fill(0.0);
+        rows::dot(
             &mut grad[o.w4b..o.w4b + d.wc * d.tc * k2],
             d.tc * k2,
-            Mat::new(&sc.wfull, d.wc, wide),
-            Mat::new(&sc.col4b, d.tc * k2, wide).t(),
+            &sc.dw,
+            nwn,
+            d.wc,
+            &sc.pad,
+            &sc.offs4b,
+            &sc.reg4b,
             1.0,
             true,
         );

@@ -1,0 +1,405 @@
+//! Matrix products whose second operand is a set of shifted 2-D windows of one buffer:
+//!
+//! - [`fwd`]: `out[i][seg] (+)= sum_r w[i][r] src[offs[r] + seg]`,
+//! - [`dot`]: `dst[i][r] (+)= scale * sum_seg a[i][seg] src[offs[r] + seg]`,
+//!
+//! where the region is a `rows x cols` window ([`Region`]: a list of segments of at most 16
+//! values, each with its position in the compact operand and in `src`). A stride-1
+//! convolution of a padded input is exactly this, with `offs[r]` the tap `(channel, ky,
+//! kx)`'s shift: Conv1a and Conv4b, and their weight gradients, run without an im2col copy
+//! (and without the `gemm` crate's packing of one). Plain row-major products are one row.
+//!
+//! With AVX-512 the kernels are intrinsics over blocks of 4 output rows x 4 segments
+//! (16 accumulators, masked tails); elsewhere plain loops do the same sums. The two round
+//! differently: results agree to float precision across CPUs, exactly on one.
+
+/// One run of at most 16 values: where it starts in the compact operand (`out` of [`fwd`],
+/// `a` of [`dot`]) and in the windowed `src`, and how long it is.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Seg {
+    pub at: usize,
+    pub src: usize,
+    pub len: usize,
+}
+
+/// A `rows x cols` window: compact row stride `rs`, `src` row stride `src_rs`.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Region {
+    pub segs: Vec<Seg>,
+    /// One past the largest `src` index a segment touches (before the tap offset).
+    pub src_end: usize,
+    /// One past the largest compact index.
+    pub end: usize,
+}
+
+impl Region {
+    pub fn new(rows: usize, cols: usize, rs: usize, src_rs: usize) -> Self {
+        let mut segs = Vec::new();
+        for y in 0..rows {
+            let mut x = 0;
+            while x < cols {
+                let len = 16.min(cols - x);
+                segs.push(Seg {
+                    at: y * rs + x,
+                    src: y * src_rs + x,
+                    len,
+                });
+                x += len;
+            }
+        }
+        let src_end = segs.iter().map(|s| s.src + s.len).max().unwrap_or(0);
+        let end = segs.iter().map(|s| s.at + s.len).max().unwrap_or(0);
+        Self { segs, src_end, end }
+    }
+}
+
+fn check(src: &[f32], offs: &[usize], reg: &Region) {
+    let top = offs.iter().copied().max().unwrap_or(0);
+    assert!(
+        offs.is_empty() || top + reg.src_end <= src.len(),
+        "window runs past its buffer"
+    );
+}
+
+/// `out[i * ldo + s] = [out +] sum_r w[i * ldw + r] * src[offs[r] + s']` over the region's
+/// segments (`s` compact, `s'` in `src`), for `i < m`.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn fwd(
+    out: &mut [f32],
+    ldo: usize,
+    w: &[f32],
+    ldw: usize,
+    m: usize,
+    src: &[f32],
+    offs: &[usize],
+    reg: &Region,
+    accumulate: bool,
+) {
+    check(src, offs, reg);
+    let kk = offs.len();
+    assert!(
+        m == 0 || ((m - 1) * ldo + reg.end <= out.len() && (m - 1) * ldw + kk <= w.len()),
+        "operand too small"
+    );
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx512f") {
+        // SAFETY: the feature is present; the asserts above bound every access.
+        unsafe { avx512::fwd(out, ldo, w, ldw, m, src, offs, &reg.segs, accumulate) };
+        return;
+    }
+    for i in 0..m {
+        for sg in &reg.segs {
+            let o = &mut out[i * ldo + sg.at..i * ldo + sg.at + sg.len];
+            if !accumulate {
+                o.fill(0.0);
+            }
+            for (r, &off) in offs.iter().enumerate() {
+                let wv = w[i * ldw + r];
+                for (x, &s) in o.iter_mut().zip(&src[off + sg.src..off + sg.src + sg.len]) {
+                    *x += wv * s;
+                }
+            }
+        }
+    }
+}
+
+/// `dst[i * ldd + r] = [dst +] scale * sum_s a[i * lda + s] * src[offs[r] + s']`.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn dot(
+    dst: &mut [f32],
+    ldd: usize,
+    a: &[f32],
+    lda: usize,
+    m: usize,
+    src: &[f32],
+    offs: &[usize],
+    reg: &Region,
+    scale: f32,
+    accumulate: bool,
+) {
+    check(src, offs, reg);
+    let nr = offs.len();
+    assert!(
+        m == 0 || ((m - 1) * ldd + nr <= dst.len() && (m - 1) * lda + reg.end <= a.len()),
+        "operand too small"
+    );
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx512f") {
+        // SAFETY: the feature is present; the asserts above bound every access.
+        unsafe { avx512::dot(dst, ldd, a, lda, m, src, offs, &reg.segs, scale, accumulate) };
+        return;
+    }
+    for i in 0..m {
+        for (r, &off) in offs.iter().enumerate() {
+            let mut v = 0f32;
+            for sg in &reg.segs {
+                let ar = &a[i * lda + sg.at..i * lda + sg.at + sg.len];
+                v += ar
+                    .iter()
+                    .zip(&src[off + sg.src..off + sg.src + sg.len])
+                    .map(|(x, y)| x * y)
+                    .sum::<f32>();
+            }
+            let d = &mut dst[i * ldd + r];
+            *d = if accumulate {
+                *d + scale * v
+            } else {
+                scale * v
+            };
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+// Register blocks are indexed by their row and column counters.
+#[allow(clippy::needless_range_loop)]
+mod avx512 {
+    use std::arch::x86_64::*;
+
+    use super::Seg;
+
+    #[inline(always)]
+    fn mask(len: usize) -> __mmask16 {
+        if len >= 16 {
+            0xffff
+        } else {
+            ((1u32 << len) - 1) as __mmask16
+        }
+    }
+
+    #[target_feature(enable = "avx512f")]
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn fwd_block<const MR: usize>(
+        out: *mut f32,
+        ldo: usize,
+        w: *const f32,
+        ldw: usize,
+        src: *const f32,
+        offs: &[usize],
+        segs: &[Seg],
+        accumulate: bool,
+    ) {
+        let nv = segs.len();
+        let mk: [__mmask16; 4] =
+            std::array::from_fn(|v| if v < nv { mask(segs[v].len) } else { 0 });
+        let so: [usize; 4] = std::array::from_fn(|v| if v < nv { segs[v].src } else { 0 });
+        let mut acc = [[_mm512_setzero_ps(); 4]; MR];
+        for (r, &off) in offs.iter().enumerate() {
+            // SAFETY (this function): masked-off lanes are not touched; the caller bounds
+            // every segment of every tap within `src`, and rows `i < MR` within `w`, `out`.
+            let b: [__m512; 4] = std::array::from_fn(|v| unsafe {
+                _mm512_maskz_loadu_ps(mk[v], src.add(off + so[v]))
+            });
+            for i in 0..MR {
+                let a = _mm512_set1_ps(unsafe { *w.add(i * ldw + r) });
+                for v in 0..4 {
+                    acc[i][v] = _mm512_fmadd_ps(a, b[v], acc[i][v]);
+                }
+            }
+        }
+        for i in 0..MR {
+            for v in 0..nv {
+                let p = unsafe { out.add(i * ldo + segs[v].at) };
+                let x = if accumulate {
+                    _mm512_add_ps(unsafe { _mm512_maskz_loadu_ps(mk[v], p) }, acc[i][v])
+                } else {
+                    acc[i][v]
+                };
+                unsafe { _mm512_mask_storeu_ps(p, mk[v], x) };
+            }
+        }
+    }
+
+    #[target_feature(enable = "avx512f")]
+    #[allow(clippy::too_many_arguments)]
+    pub(super) unsafe fn fwd(
+        out: &mut [f32],
+        ldo: usize,
+        w: &[f32],
+        ldw: usize,
+        m: usize,
+        src: &[f32],
+        offs: &[usize],
+        segs: &[Seg],
+        accumulate: bool,
+    ) {
+        let mut i = 0;
+        while i < m {
+            let mr = (m - i).min(4);
+            for block in segs.chunks(4) {
+                // SAFETY: rows i..i + mr exist in `w` and `out` (checked by the caller).
+                unsafe {
+                    let o = out.as_mut_ptr().add(i * ldo);
+                    let wp = w.as_ptr().add(i * ldw);
+                    let s = src.as_ptr();
+                    match mr {
+                        4 => fwd_block::<4>(o, ldo, wp, ldw, s, offs, block, accumulate),
+                        3 => fwd_block::<3>(o, ldo, wp, ldw, s, offs, block, accumulate),
+                        2 => fwd_block::<2>(o, ldo, wp, ldw, s, offs, block, accumulate),
+                        _ => fwd_block::<1>(o, ldo, wp, ldw, s, offs, block, accumulate),
+                    }
+                }
+            }
+            i += mr;
+        }
+    }
+
+    #[target_feature(enable = "avx512f")]
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn dot_block<const MR: usize, const NB: usize>(
+        dst: *mut f32,
+        ldd: usize,
+        a: *const f32,
+        lda: usize,
+        src: *const f32,
+        offs: &[usize],
+        segs: &[Seg],
+        scale: f32,
+        accumulate: bool,
+    ) {
+        let mut acc = [[_mm512_setzero_ps(); NB]; MR];
+        for sg in segs {
+            let mk = mask(sg.len);
+            // SAFETY: masked lanes only; rows and offsets bounded by the caller.
+            let av: [__m512; MR] = std::array::from_fn(|i| unsafe {
+                _mm512_maskz_loadu_ps(mk, a.add(i * lda + sg.at))
+            });
+            for s in 0..NB {
+                let b = unsafe { _mm512_maskz_loadu_ps(mk, src.add(offs[s] + sg.src)) };
+                for i in 0..MR {
+                    acc[i][s] = _mm512_fmadd_ps(av[i], b, acc[i][s]);
+                }
+            }
+        }
+        for i in 0..MR {
+            for s in 0..NB {
+                let v = scale * _mm512_reduce_add_ps(acc[i][s]);
+                let d = unsafe { &mut *dst.add(i * ldd + s) };
+                *d = if accumulate { *d + v } else { v };
+            }
+        }
+    }
+
+    #[target_feature(enable = "avx512f")]
+    #[allow(clippy::too_many_arguments)]
+    pub(super) unsafe fn dot(
+        dst: &mut [f32],
+        ldd: usize,
+        a: &[f32],
+        lda: usize,
+        m: usize,
+        src: &[f32],
+        offs: &[usize],
+        segs: &[Seg],
+        scale: f32,
+        accumulate: bool,
+    ) {
+        let nr = offs.len();
+        let mut i = 0;
+        while i < m {
+            let mr = (m - i).min(4);
+            let mut r = 0;
+            while r < nr {
+                let nb = (nr - r).min(4);
+                // SAFETY: rows i..i + mr of `a` and `dst`, columns r..r + nb of `dst`,
+                // checked by the caller.
+                unsafe {
+                    let d = dst.as_mut_ptr().add(i * ldd + r);
+                    let ap = a.as_ptr().add(i * lda);
+                    let o = &offs[r..r + nb];
+                    let s = src.as_ptr();
+                    macro_rules! go {
+                        ($mr:literal) => {
+                            match nb {
+                                4 => dot_block::<$mr, 4>(
+                                    d, ldd, ap, lda, s, o, segs, scale, accumulate,
+                                ),
+                                3 => dot_block::<$mr, 3>(
+                                    d, ldd, ap, lda, s, o, segs, scale, accumulate,
+                                ),
+                                2 => dot_block::<$mr, 2>(
+                                    d, ldd, ap, lda, s, o, segs, scale, accumulate,
+                                ),
+                                _ => dot_block::<$mr, 1>(
+                                    d, ldd, ap, lda, s, o, segs, scale, accumulate,
+                                ),
+                            }
+                        };
+                    }
+                    match mr {
+                        4 => go!(4),
+                        3 => go!(3),
+                        2 => go!(2),
+                        _ => go!(1),
+                    }
+                }
+                r += nb;
+            }
+            i += mr;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn both_kernels_match_plain_loops_on_ragged_windows() {
+        for &(m, kk, rows, cols) in &[
+            (1usize, 1usize, 1usize, 1usize),
+            (5, 7, 3, 70),
+            (4, 9, 2, 64),
+            (16, 33, 12, 12),
+            (3, 2, 5, 17),
+        ] {
+            let src_rs = cols + 3;
+            let src: Vec<f32> = (0..kk * 3 + rows * src_rs + 5)
+                .map(|i| ((i * 7 % 13) as f32 - 6.0) * 0.1)
+                .collect();
+            let offs: Vec<usize> = (0..kk).map(|r| r * 3 + r % 2).collect();
+            let reg = Region::new(rows, cols, cols, src_rs);
+            let n = rows * cols;
+            let w: Vec<f32> = (0..m * kk)
+                .map(|i| ((i * 5 % 11) as f32 - 5.0) * 0.1)
+                .collect();
+            let mut out = vec![1f32; m * n];
+            fwd(&mut out, n, &w, kk, m, &src, &offs, &reg, true);
+            let at = |y: usize, x: usize| y * src_rs + x;
+            for i in 0..m {
+                for y in 0..rows {
+                    for x in 0..cols {
+                        let want: f32 = 1.0
+                            + (0..kk)
+                                .map(|r| w[i * kk + r] * src[offs[r] + at(y, x)])
+                                .sum::<f32>();
+                        assert!(
+                            (out[i * n + y * cols + x] - want).abs() < 1e-4,
+                            "fwd {m} {kk} {rows}x{cols}"
+                        );
+                    }
+                }
+            }
+            let a: Vec<f32> = (0..m * n)
+                .map(|i| ((i * 3 % 7) as f32 - 3.0) * 0.2)
+                .collect();
+            let mut d = vec![0.5f32; m * kk];
+            dot(&mut d, kk, &a, n, m, &src, &offs, &reg, 2.0, true);
+            for i in 0..m {
+                for r in 0..kk {
+                    let mut want = 0f32;
+                    for y in 0..rows {
+                        for x in 0..cols {
+                            want += a[i * n + y * cols + x] * src[offs[r] + at(y, x)];
+                        }
+                    }
+                    let want = 0.5 + 2.0 * want;
+                    assert!(
+                        (d[i * kk + r] - want).abs() < 1e-3,
+                        "dot {m} {kk} {rows}x{cols}"
+                    );
+                }
+            }
+        }
+    }
+}
