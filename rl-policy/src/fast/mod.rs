@@ -29,6 +29,7 @@ mod gemm;
 pub mod layout;
 mod rows;
 mod simd;
+pub use simd::{portable_kernels, set_portable_kernels};
 mod spatial;
 mod temporal;
 

@@ -82,7 +82,7 @@ pub(crate) fn fwd(
         "operand too small"
     );
     #[cfg(target_arch = "x86_64")]
-    if std::is_x86_feature_detected!("avx512f") {
+    if !super::simd::portable_kernels() && std::is_x86_feature_detected!("avx512f") {
         // SAFETY: the feature is present; the asserts above bound every access.
         unsafe { avx512::fwd(out, ldo, w, ldw, m, src, offs, &reg.segs, accumulate) };
         return;
@@ -124,7 +124,7 @@ pub(crate) fn dot(
         "operand too small"
     );
     #[cfg(target_arch = "x86_64")]
-    if std::is_x86_feature_detected!("avx512f") {
+    if !super::simd::portable_kernels() && std::is_x86_feature_detected!("avx512f") {
         // SAFETY: the feature is present; the asserts above bound every access.
         unsafe { avx512::dot(dst, ldd, a, lda, m, src, offs, &reg.segs, scale, accumulate) };
         return;

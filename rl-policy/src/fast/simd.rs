@@ -4,6 +4,22 @@
 //! same floating-point operations in the same order: the result does not depend on the
 //! CPU.
 
+use std::sync::atomic::{AtomicBool, Ordering};
+
+static PORTABLE: AtomicBool = AtomicBool::new(false);
+
+/// Forces the portable kernels (no SIMD intrinsics, no feature-specific builds),
+/// process-wide: to test the paths CPUs without AVX-512 or AVX2 take, or to compare speed.
+/// Matrix products inside the `gemm` crate keep its own dispatch.
+pub fn set_portable_kernels(on: bool) {
+    PORTABLE.store(on, Ordering::Relaxed);
+}
+
+/// Whether [`set_portable_kernels`] is in force.
+pub fn portable_kernels() -> bool {
+    PORTABLE.load(Ordering::Relaxed)
+}
+
 /// Defines `$vis fn $name(args) -> ret` calling the `#[inline(always)]` kernel `$imp`
 /// compiled for the best instruction set available at run time.
 macro_rules! dispatch {
@@ -12,7 +28,7 @@ macro_rules! dispatch {
         #[allow(clippy::too_many_arguments)]
         $vis fn $name($($arg: $ty),*) $(-> $ret)? {
             #[cfg(target_arch = "x86_64")]
-            {
+            if !$crate::fast::simd::portable_kernels() {
                 #[target_feature(enable = "avx512f,avx512vl,avx512bw,avx512dq,avx2,fma,bmi2")]
                 #[allow(clippy::too_many_arguments)]
                 unsafe fn v4($($arg: $ty),*) $(-> $ret)? {
