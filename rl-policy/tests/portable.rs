@@ -15,8 +15,8 @@ fn vals(t: &Tensor) -> Vec<f32> {
 
 #[test]
 fn the_portable_kernels_give_the_reference_outputs_and_gradients() {
-    rl_policy::fast::set_portable_kernels(true);
-    assert!(rl_policy::fast::portable_kernels());
+    fast::set_portable_kernels(true);
+    assert!(fast::portable_kernels());
     let cfg = TrackerNetConfig::default();
     let r0 = TrackerNet::new(cfg, 3, &Device::Cpu).unwrap();
     // Non-zero biases and statistics, so that every term is exercised.
