@@ -50,8 +50,15 @@ pub use layout::{ParamLayout, ParamSlot};
 use spatial::{EncGrads, EncParams, SpatialScratch};
 use temporal::{TActs, TActsChunk, TActsRef, TGrads, TOffsets, TParams, TemporalScratch};
 
-/// Samples per chunk of temporal-encoder work.
+/// Samples per chunk of temporal-encoder work in the backward pass (each chunk has its own
+/// gradient accumulator, summed in chunk order).
 const SAMPLE_CHUNK: usize = 32;
+/// Samples per chunk in the forward pass: small for small batches, so a rollout batch of a
+/// few environments still spreads over every core, large for large ones, so Fc1's weights
+/// are read once per 32 samples. (Each sample's result does not depend on it.)
+fn forward_chunk(b: usize) -> usize {
+    if b >= 128 { SAMPLE_CHUNK } else { 4 }
+}
 /// Frames per chunk of spatial-encoder work.
 const FRAME_CHUNK: usize = 4;
 /// Batch-norm epsilon and momentum (PyTorch's).
@@ -376,8 +383,7 @@ fn cpu_f32<'a>(s: &'a CpuStorage, l: &Layout, what: &str) -> candle_core::Result
     }
 }
 
-fn split_acts<'a>(acts: &'a mut TActs, d: &Dims) -> Vec<TActsChunk<'a>> {
-    let n = SAMPLE_CHUNK;
+fn split_acts<'a>(acts: &'a mut TActs, d: &Dims, n: usize) -> Vec<TActsChunk<'a>> {
     let na = d.tc * d.n4a * d.n4a;
     acts.a4
         .chunks_mut(n * na)
@@ -547,13 +553,14 @@ impl NetOp {
                 z: &z,
                 occ: &frames.occ,
             };
-            split_acts(&mut acts, d)
+            let per = forward_chunk(b);
+            split_acts(&mut acts, d, per)
                 .into_par_iter()
                 .enumerate()
                 .for_each(|(ci, mut chunk)| {
                     let mut w = e.worker();
-                    let s0 = ci * SAMPLE_CHUNK;
-                    let count = SAMPLE_CHUNK.min(b - s0);
+                    let s0 = ci * per;
+                    let count = per.min(b - s0);
                     temporal::forward(d, &tp, zref, s0, count, &mut chunk, &mut w.tp);
                     e.give_back(w);
                 });
