@@ -169,6 +169,9 @@ struct Engine {
     enc_range: std::ops::Range<usize>,
     running: Mutex<(Vec<f32>, Vec<f32>)>,
     workers: Mutex<Vec<Worker>>,
+    /// Large buffers kept between calls: allocating (and page-faulting) ~170 MB per
+    /// 640-sample update cost more than a tenth of it.
+    pool: Mutex<Vec<Vec<f32>>>,
     cache: Mutex<FrameCache>,
     options: Mutex<FastOptions>,
 }
@@ -237,6 +240,7 @@ impl Engine {
             enc_range,
             running: Mutex::new((vec![0.0; c], vec![1.0; c])),
             workers: Mutex::new(Vec::new()),
+            pool: Mutex::new(Vec::new()),
             cache: Mutex::new(FrameCache::default()),
             options: Mutex::new(FastOptions::default()),
         }
@@ -251,6 +255,33 @@ impl Engine {
 
     fn give_back(&self, w: Worker) {
         lock(&self.workers).push(w);
+    }
+
+    /// A zeroed buffer of `len` values, reusing a pooled one where one is large enough.
+    fn take(&self, len: usize) -> Vec<f32> {
+        let mut pool = lock(&self.pool);
+        let pick = pool
+            .iter()
+            .enumerate()
+            .filter(|(_, v)| v.capacity() >= len)
+            .min_by_key(|(_, v)| v.capacity())
+            .map(|(i, _)| i);
+        let mut v = match pick {
+            Some(i) => pool.swap_remove(i),
+            None => Vec::with_capacity(len),
+        };
+        drop(pool);
+        v.clear();
+        v.resize(len, 0.0);
+        v
+    }
+
+    /// Returns a buffer to the pool.
+    fn give(&self, v: Vec<f32>) {
+        let mut pool = lock(&self.pool);
+        if pool.len() < 96 {
+            pool.push(v);
+        }
     }
 
     fn tparams<'a>(&self, flat: &'a [f32]) -> TParams<'a> {
@@ -485,7 +516,7 @@ impl NetOp {
             enc.set_stats(&mu, &inv, &beta);
         }
         // Z of every distinct frame: from the rollout cache where it holds the frame.
-        let mut z = vec![0f32; nu * d.hw];
+        let mut z = e.take(nu * d.hw);
         let mut have = vec![false; nu];
         let use_cache = !train && options.cache_frames;
         let mut hashes = Vec::new();
@@ -545,8 +576,7 @@ impl NetOp {
             cache.z.extend_from_slice(&z);
         }
         // The temporal encoder and the heads.
-        let mut acts = TActs::default();
-        acts.resize(d, b);
+        let mut acts = TActs::with(d, b, &mut |n| e.take(n));
         let tp = e.tparams(flat);
         {
             let zref = temporal::ZSrc {
@@ -611,10 +641,10 @@ impl NetOp {
         let ow = d.out_width();
         let per_frame = d.ci * d.hw;
         // Upstream gradients, unpacked.
-        let mut gm = vec![0f32; b * d.a];
-        let mut gv = vec![0f32; b];
-        let mut gz = vec![0f32; b * d.f * d.hw];
-        let mut gw = vec![0f32; b * d.flat_w];
+        let mut gm = e.take(b * d.a);
+        let mut gv = e.take(b);
+        let mut gz = e.take(b * d.f * d.hw);
+        let mut gw = e.take(b * d.flat_w);
         for (s, row) in grad_out.chunks(ow).enumerate() {
             gm[s * d.a..(s + 1) * d.a].copy_from_slice(&row[..d.a]);
             gv[s] = row[d.a];
@@ -628,14 +658,14 @@ impl NetOp {
             occ: &frames.occ,
         };
         let na = d.tc * d.n4a * d.n4a;
-        let mut dz_samples = vec![0f32; b * d.f * d.hw];
+        let mut dz_samples = e.take(b * d.f * d.hw);
         let nchunks = b.div_ceil(SAMPLE_CHUNK);
         let tgrads: Vec<Vec<f32>> = dz_samples
             .par_chunks_mut(SAMPLE_CHUNK * d.f * d.hw)
             .enumerate()
             .map(|(ci, dzc)| {
                 let mut w = e.worker();
-                let mut grad = vec![0f32; e.layout.len];
+                let mut grad = e.take(e.layout.len);
                 let s0 = ci * SAMPLE_CHUNK;
                 let n = SAMPLE_CHUNK.min(b - s0);
                 let r = |v: &[f32], per: usize| -> std::ops::Range<usize> {
@@ -667,7 +697,7 @@ impl NetOp {
         debug_assert_eq!(tgrads.len(), nchunks);
         // Each distinct frame's gradient of Z, summed over its occurrences.
         let nu = frames.unique.len();
-        let mut dzu = vec![0f32; nu * d.hw];
+        let mut dzu = e.take(nu * d.hw);
         for (i, &u) in frames.occ.iter().enumerate() {
             for (o, &g) in dzu[u * d.hw..(u + 1) * d.hw]
                 .iter_mut()
@@ -708,10 +738,17 @@ impl NetOp {
         }
         // Assemble the flat gradient.
         let mut grad = vec![0f32; e.layout.len];
-        for t in &tgrads {
-            for (o, &v) in grad.iter_mut().zip(t) {
+        for t in tgrads {
+            for (o, &v) in grad.iter_mut().zip(&t) {
                 *o += v;
             }
+            e.give(t);
+        }
+        for v in [gm, gv, gz, gw, dz_samples, dzu, z] {
+            e.give(v);
+        }
+        for v in acts.into_buffers() {
+            e.give(v);
         }
         let count = (b * d.f * d.hw) as f32;
         let w1 = e.layout.r("enc.conv1a.weight").start;

@@ -82,15 +82,25 @@ pub(crate) struct TActs {
 }
 
 impl TActs {
-    pub fn resize(&mut self, d: &Dims, b: usize) {
-        self.a4.resize(b * d.tc * d.n4a * d.n4a, 0.0);
-        self.w.resize(b * d.flat_w, 0.0);
-        self.feat.resize(b * d.fd, 0.0);
-        self.h0.resize(b * d.h0, 0.0);
-        self.h1.resize(b * d.h1, 0.0);
-        self.mean.resize(b * d.a, 0.0);
-        self.c1.resize(b * d.ch, 0.0);
-        self.value.resize(b, 0.0);
+    /// Zeroed activations for `b` samples, buffers from `take`.
+    pub fn with(d: &Dims, b: usize, take: &mut dyn FnMut(usize) -> Vec<f32>) -> Self {
+        Self {
+            a4: take(b * d.tc * d.n4a * d.n4a),
+            w: take(b * d.flat_w),
+            feat: take(b * d.fd),
+            h0: take(b * d.h0),
+            h1: take(b * d.h1),
+            mean: take(b * d.a),
+            c1: take(b * d.ch),
+            value: take(b),
+        }
+    }
+
+    /// The buffers, to reuse.
+    pub fn into_buffers(self) -> [Vec<f32>; 8] {
+        [
+            self.a4, self.w, self.feat, self.h0, self.h1, self.mean, self.c1, self.value,
+        ]
     }
 }
 
