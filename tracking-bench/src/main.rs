@@ -320,19 +320,26 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             cfg.ppo.validate()?;
             let sc = cfg.load_scenario()?;
             let mut env = TrackingVecEnv::new(&sc, cfg.num_envs, cfg.threads)?;
-            let net = rl_policy::TrackerNet::new(
-                cfg.network,
-                cfg.ppo.seed,
-                &rl_policy::default_device(),
-            )?;
-            let mut trainer = ppo_aux::PpoTrainer::new(net, cfg.ppo.clone())?;
-            let m = ppo_aux::Trainer::iterate(&mut trainer, &mut env)?;
+            let m = match cfg.engine {
+                tracking_bench::train::Engine::Fast => {
+                    let net = rl_policy::FastNet::new(cfg.network, cfg.ppo.seed)?;
+                    one_iteration(net, &cfg, &mut env)?
+                }
+                tracking_bench::train::Engine::Reference => {
+                    let net = rl_policy::TrackerNet::new(
+                        cfg.network,
+                        cfg.ppo.seed,
+                        &rl_policy::default_device(),
+                    )?;
+                    one_iteration(net, &cfg, &mut env)?
+                }
+            };
             let samples = (cfg.ppo.num_steps * cfg.num_envs) as f64;
             let updated = samples * cfg.ppo.update_epochs as f64;
             let infer_s = (m.rollout_s - m.env_s).max(1e-9);
             println!(
-                "rollout {:.2} s (env {:.2} s, inference {:.2} s), update {:.2} s",
-                m.rollout_s, m.env_s, infer_s, m.update_s
+                "engine {:?}: rollout {:.2} s (env {:.2} s, inference {:.2} s), update {:.2} s",
+                cfg.engine, m.rollout_s, m.env_s, infer_s, m.update_s
             );
             println!(
                 "env_steps_per_s={:.1} infer_obs_per_s={:.1} update_samples_per_s={:.1} iteration_samples_per_s={:.2} peak_mem_mb={:.0}",
@@ -425,4 +432,14 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         }
     }
     Ok(())
+}
+
+/// One PPO iteration of `net` on the configured task.
+fn one_iteration<P: rl_policy::Policy>(
+    net: P,
+    cfg: &TrainConfig,
+    env: &mut TrackingVecEnv,
+) -> anyhow::Result<ppo_aux::IterationMetrics> {
+    let mut trainer = ppo_aux::PpoTrainer::new(net, cfg.ppo.clone())?;
+    Ok(ppo_aux::Trainer::iterate(&mut trainer, env)?)
 }

@@ -57,7 +57,13 @@ const SAMPLE_CHUNK: usize = 32;
 /// few environments still spreads over every core, large for large ones, so Fc1's weights
 /// are read once per 32 samples. (Each sample's result does not depend on it.)
 fn forward_chunk(b: usize) -> usize {
-    if b >= 128 { SAMPLE_CHUNK } else { 4 }
+    if b >= 128 {
+        SAMPLE_CHUNK
+    } else if b >= 8 {
+        4
+    } else {
+        1
+    }
 }
 /// Frames per chunk of spatial-encoder work.
 const FRAME_CHUNK: usize = 4;
