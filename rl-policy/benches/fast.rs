@@ -1,0 +1,56 @@
+#![allow(missing_docs)]
+//! The fast engine: batch-1 inference with and without the rollout frame cache, a batch of
+//! 16 rollout observations, and a training step on 64 samples in runs of 32 steps (the
+//! 640-sample figures, with PyTorch's beside them: `--example bench_fast`).
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use rl_policy::train_step::{BenchBatch, adam, bench_step};
+use rl_policy::*;
+
+fn inference(c: &mut Criterion) {
+    let cfg = TrackerNetConfig::default();
+    let net = FastNet::new(cfg, 0).unwrap();
+    let mut g = c.benchmark_group("fast_inference");
+    g.sample_size(30);
+    let one = BenchBatch::chunked(&cfg, 1, 1, 1, &Device::Cpu).unwrap();
+    g.throughput(Throughput::Elements(1));
+    net.set_options(FastOptions {
+        share_frames: true,
+        cache_frames: false,
+    });
+    g.bench_function("batch_1_uncached", |b| {
+        b.iter(|| net.forward(&one.obs, BnMode::Eval).unwrap())
+    });
+    // Sixteen streams advanced one frame per call: the cache serves two frames of three.
+    net.set_options(FastOptions::default());
+    let stream = BenchBatch::chunked(&cfg, 64, 64, 2, &Device::Cpu).unwrap();
+    let steps: Vec<Tensor> = (0..48)
+        .map(|t| stream.obs.narrow(0, t, 16).unwrap().contiguous().unwrap())
+        .collect();
+    g.throughput(Throughput::Elements(16));
+    let mut t = 0;
+    g.bench_function("batch_16_rollout_cached", |b| {
+        b.iter(|| {
+            t = (t + 1) % steps.len();
+            net.forward(&steps[t], BnMode::Eval).unwrap()
+        })
+    });
+    g.finish();
+}
+
+fn training(c: &mut Criterion) {
+    let cfg = TrackerNetConfig::default();
+    let net = FastNet::new(cfg, 0).unwrap();
+    let mut opt = adam(&net, 5e-5).unwrap();
+    let batch = BenchBatch::chunked(&cfg, 64, 32, 2, &Device::Cpu).unwrap();
+    let mut g = c.benchmark_group("fast_train_step");
+    g.sample_size(10);
+    g.throughput(Throughput::Elements(64));
+    g.bench_function("minibatch_64_runs_of_32", |b| {
+        b.iter(|| bench_step(&net, &mut opt, &batch).unwrap())
+    });
+    g.finish();
+}
+
+criterion_group!(benches, inference, training);
+criterion_main!(benches);
