@@ -297,9 +297,27 @@ pub(crate) fn lane_dot(x: &[f32], y: &[f32]) -> f32 {
             .sum::<f32>()
 }
 
+/// `exp(x)` by Cephes' `expf` scheme (range reduction by `ln 2`, a degree-6 polynomial,
+/// the exponent put back by bit arithmetic): within 2 ulp of `f32::exp` on [-87, 88], and,
+/// unlike the libm call, it vectorises.
+#[inline(always)]
+pub(crate) fn fast_exp(x: f32) -> f32 {
+    let x = x.clamp(-87.0, 88.0);
+    let n = (x * std::f32::consts::LOG2_E + 0.5).floor();
+    let r = x - n * 0.693_359_4 - n * -2.121_944_4e-4;
+    let p = 1.987_569_1e-4f32;
+    let p = p * r + 1.398_2e-3;
+    let p = p * r + 8.333_452e-3;
+    let p = p * r + 4.166_579_6e-2;
+    let p = p * r + 1.666_666_5e-1;
+    let p = p * r + 5.000_000_1e-1;
+    let y = p * r * r + r + 1.0;
+    y * f32::from_bits(((n as i32 + 127) as u32) << 23)
+}
+
 #[inline(always)]
 fn sigmoid(x: f32) -> f32 {
-    1.0 / (1.0 + (-x).exp())
+    1.0 / (1.0 + fast_exp(-x))
 }
 
 /// Conv1a (3x3, zero padding 1) with its bias into `s.pre`, straight from the padded frame.
@@ -696,5 +714,24 @@ fn backward_imp(
         for row in 0..2 * c {
             acc.a23[row * d.k1 + d.k1 - 1] += mult * lane_sum(&s.blk[row * hw..(row + 1) * hw]);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::fast_exp;
+
+    #[test]
+    fn fast_exp_is_within_a_few_ulp_of_libm() {
+        let mut worst = 0f32;
+        let mut x = -87.0f32;
+        while x < 88.0 {
+            let (a, b) = (fast_exp(x), x.exp());
+            worst = worst.max(((a - b) / b).abs());
+            x += 0.0137;
+        }
+        assert!(worst < 3.0 * f32::EPSILON, "relative error {worst:e}");
+        assert_eq!(fast_exp(-1000.0), fast_exp(-87.0));
+        assert!(fast_exp(1000.0).is_finite());
     }
 }

@@ -293,6 +293,18 @@ fn col2im_wide(
     dst[..ch * hw].copy_from_slice(&pad[..ch * hw]);
 }
 
+/// `tanh(x)` from [`fast_exp`](super::spatial::fast_exp): `1 - 2 / (exp(2x) + 1)`, and
+/// `x (1 - x^2 / 3)` where that loses precision (|x| < 0.01).
+#[inline(always)]
+fn fast_tanh(x: f32) -> f32 {
+    let t = 1.0 - 2.0 / (super::spatial::fast_exp(2.0 * x) + 1.0);
+    if x.abs() < 0.01 {
+        x * (1.0 - x * x / 3.0)
+    } else {
+        t
+    }
+}
+
 /// Each sample's frames' Z: distinct-frame maps and which one each `(sample, frame)` is.
 #[derive(Clone, Copy)]
 pub(crate) struct ZSrc<'a> {
@@ -409,7 +421,7 @@ fn forward_imp(
         );
         for c in 0..d.wc {
             for v in &mut w[c * d.nw * d.nw..(c + 1) * d.nw * d.nw] {
-                *v = (*v + p.b4b[c]).tanh();
+                *v = fast_tanh(*v + p.b4b[c]);
             }
         }
     }
