@@ -38,6 +38,8 @@ enum ControllerKind {
     Mil,
     /// A trained network (`--model`), deterministic actions.
     Learned,
+    /// Zero commands (hover in place): the floor a tracker has to beat.
+    Hover,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -233,6 +235,12 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                     };
                     Box::new(LearnedController::load(m)?)
                 }
+                ControllerKind::Hover => Box::new(tracking_bench::rollout::Hover {
+                    action_dim: match sc.action {
+                        tracking_bench::scenario::ActionMode::Velocity => 2,
+                        tracking_bench::scenario::ActionMode::Motor => 4,
+                    },
+                }),
             };
             let pb = bar(episodes as u64, "episodes");
             let mut eps = Vec::with_capacity(episodes);

@@ -18,6 +18,21 @@ pub trait HighLevel {
     fn act(&mut self, env: &TrackingEnv) -> Vec<f32>;
 }
 
+/// Zero commands every step: in the velocity action mode the quadrotor holds its position
+/// and heading while the person walks away. The floor any tracker has to beat.
+#[derive(Debug, Clone, Copy)]
+pub struct Hover {
+    /// Values per action (2 in the velocity mode, 4 in the motor mode).
+    pub action_dim: usize,
+}
+
+impl HighLevel for Hover {
+    fn reset(&mut self, _env: &TrackingEnv) {}
+    fn act(&mut self, _env: &TrackingEnv) -> Vec<f32> {
+        vec![0.0; self.action_dim]
+    }
+}
+
 impl HighLevel for Oracle {
     fn reset(&mut self, _env: &TrackingEnv) {
         Oracle::reset(self);
