@@ -177,6 +177,10 @@ fn main() -> Result<()> {
         return Ok(());
     }
     let rollout_cached = rollout(true)?;
+    if args.has("--rollout-only") {
+        println!("rollout_obs_per_s={rollout_cached:.0}");
+        return Ok(());
+    }
     let rollout_plain = rollout(false)?;
     net.set_options(FastOptions::default());
     println!(
