@@ -61,8 +61,8 @@ fn check(src: &[f32], offs: &[usize], reg: &Region) {
     );
 }
 
-/// `out[i * ldo + s] = [out +] sum_r w[i * ldw + r] * src[offs[r] + s']` over the region's
-/// segments (`s` compact, `s'` in `src`), for `i < m`.
+/// `out[i * ldo + s] = [out +] [bias[i] +] sum_r w[i * ldw + r] * src[offs[r] + s']` over
+/// the region's segments (`s` compact, `s'` in `src`), for `i < m`.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn fwd(
     out: &mut [f32],
@@ -73,6 +73,7 @@ pub(crate) fn fwd(
     src: &[f32],
     offs: &[usize],
     reg: &Region,
+    bias: Option<&[f32]>,
     accumulate: bool,
 ) {
     check(src, offs, reg);
@@ -81,17 +82,21 @@ pub(crate) fn fwd(
         m == 0 || ((m - 1) * ldo + reg.end <= out.len() && (m - 1) * ldw + kk <= w.len()),
         "operand too small"
     );
+    assert!(bias.is_none_or(|b| b.len() >= m), "bias too short");
     #[cfg(target_arch = "x86_64")]
     if !super::simd::portable_kernels() && std::is_x86_feature_detected!("avx512f") {
         // SAFETY: the feature is present; the asserts above bound every access.
-        unsafe { avx512::fwd(out, ldo, w, ldw, m, src, offs, &reg.segs, accumulate) };
+        unsafe { avx512::fwd(out, ldo, w, ldw, m, src, offs, &reg.segs, bias, accumulate) };
         return;
     }
     for i in 0..m {
+        let b0 = bias.map_or(0.0, |b| b[i]);
         for sg in &reg.segs {
             let o = &mut out[i * ldo + sg.at..i * ldo + sg.at + sg.len];
-            if !accumulate {
-                o.fill(0.0);
+            if accumulate {
+                o.iter_mut().for_each(|v| *v += b0);
+            } else {
+                o.fill(b0);
             }
             for (r, &off) in offs.iter().enumerate() {
                 let wv = w[i * ldw + r];
@@ -177,13 +182,14 @@ mod avx512 {
         src: *const f32,
         offs: &[usize],
         segs: &[Seg],
+        bias: [f32; 4],
         accumulate: bool,
     ) {
         let nv = segs.len();
         let mk: [__mmask16; 4] =
             std::array::from_fn(|v| if v < nv { mask(segs[v].len) } else { 0 });
         let so: [usize; 4] = std::array::from_fn(|v| if v < nv { segs[v].src } else { 0 });
-        let mut acc = [[_mm512_setzero_ps(); 4]; MR];
+        let mut acc: [[__m512; 4]; MR] = std::array::from_fn(|i| [_mm512_set1_ps(bias[i]); 4]);
         for (r, &off) in offs.iter().enumerate() {
             // SAFETY (this function): masked-off lanes are not touched; the caller bounds
             // every segment of every tap within `src`, and rows `i < MR` within `w`, `out`.
@@ -221,11 +227,19 @@ mod avx512 {
         src: &[f32],
         offs: &[usize],
         segs: &[Seg],
+        bias: Option<&[f32]>,
         accumulate: bool,
     ) {
         let mut i = 0;
         while i < m {
             let mr = (m - i).min(4);
+            let bias: [f32; 4] = std::array::from_fn(|r| {
+                if r < mr {
+                    bias.map_or(0.0, |b| b[i + r])
+                } else {
+                    0.0
+                }
+            });
             for block in segs.chunks(4) {
                 // SAFETY: rows i..i + mr exist in `w` and `out` (checked by the caller).
                 unsafe {
@@ -233,10 +247,10 @@ mod avx512 {
                     let wp = w.as_ptr().add(i * ldw);
                     let s = src.as_ptr();
                     match mr {
-                        4 => fwd_block::<4>(o, ldo, wp, ldw, s, offs, block, accumulate),
-                        3 => fwd_block::<3>(o, ldo, wp, ldw, s, offs, block, accumulate),
-                        2 => fwd_block::<2>(o, ldo, wp, ldw, s, offs, block, accumulate),
-                        _ => fwd_block::<1>(o, ldo, wp, ldw, s, offs, block, accumulate),
+                        4 => fwd_block::<4>(o, ldo, wp, ldw, s, offs, block, bias, accumulate),
+                        3 => fwd_block::<3>(o, ldo, wp, ldw, s, offs, block, bias, accumulate),
+                        2 => fwd_block::<2>(o, ldo, wp, ldw, s, offs, block, bias, accumulate),
+                        _ => fwd_block::<1>(o, ldo, wp, ldw, s, offs, block, bias, accumulate),
                     }
                 }
             }
@@ -364,12 +378,14 @@ mod tests {
                 .map(|i| ((i * 5 % 11) as f32 - 5.0) * 0.1)
                 .collect();
             let mut out = vec![1f32; m * n];
-            fwd(&mut out, n, &w, kk, m, &src, &offs, &reg, true);
+            let bias: Vec<f32> = (0..m).map(|i| 0.25 * i as f32).collect();
+            fwd(&mut out, n, &w, kk, m, &src, &offs, &reg, Some(&bias), true);
             let at = |y: usize, x: usize| y * src_rs + x;
             for i in 0..m {
                 for y in 0..rows {
                     for x in 0..cols {
                         let want: f32 = 1.0
+                            + 0.25 * i as f32
                             + (0..kk)
                                 .map(|r| w[i * kk + r] * src[offs[r] + at(y, x)])
                                 .sum::<f32>();

@@ -148,6 +148,8 @@ pub(crate) struct SpatialScratch {
     /// The frame with a zero border of one pixel (`Ci x (n+2)^2`, plus 2 so the last tap's
     /// window stays inside), Conv1a's taps as offsets into it, and its output window.
     xpad: Vec<f32>,
+    /// Conv1a's bias (the last column of `w1aug`), contiguous.
+    b1: Vec<f32>,
     offs1: Vec<usize>,
     reg1: Region,
     pre: Vec<f32>,
@@ -183,6 +185,7 @@ impl SpatialScratch {
         let (c, hw) = (d.c, d.hw);
         Self {
             xpad: vec![0.0; d.ci * (d.side + 2) * (d.side + 2) + 2],
+            b1: vec![0.0; c],
             offs1: (0..d.ci * 9)
                 .map(|r| (r / 9) * (d.side + 2) * (d.side + 2) + (r % 9 / 3) * (d.side + 2) + r % 3)
                 .collect(),
@@ -331,15 +334,21 @@ fn conv1a(d: &Dims, w1aug: &[f32], frame: &[f32], s: &mut SpatialScratch) {
             s.xpad[dst..dst + n].copy_from_slice(&frame[ch * hw + y * n..ch * hw + (y + 1) * n]);
         }
     }
-    rows::fwd(
-        &mut s.pre, hw, w1aug, d.k1, d.c, &s.xpad, &s.offs1, &s.reg1, false,
-    );
     for c in 0..d.c {
-        let b = w1aug[c * d.k1 + d.k1 - 1];
-        for v in &mut s.pre[c * hw..(c + 1) * hw] {
-            *v += b;
-        }
+        s.b1[c] = w1aug[c * d.k1 + d.k1 - 1];
     }
+    rows::fwd(
+        &mut s.pre,
+        hw,
+        w1aug,
+        d.k1,
+        d.c,
+        &s.xpad,
+        &s.offs1,
+        &s.reg1,
+        Some(&s.b1),
+        false,
+    );
 }
 
 /// Conv1a + ReLU on one frame, adding `weight * sum r` and `weight * sum r^2` per channel

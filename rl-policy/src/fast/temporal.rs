@@ -417,12 +417,11 @@ fn forward_imp(
             &sc.pad,
             &sc.offs4b,
             &sc.reg4b,
+            Some(p.b4b),
             false,
         );
-        for c in 0..d.wc {
-            for v in &mut w[c * d.nw * d.nw..(c + 1) * d.nw * d.nw] {
-                *v = fast_tanh(*v + p.b4b[c]);
-            }
+        for v in w.iter_mut() {
+            *v = fast_tanh(*v);
         }
     }
     let n = count;
