@@ -532,3 +532,33 @@ mod properties {
         }
     }
 }
+
+#[test]
+fn the_same_seed_gives_the_same_updates_bit_for_bit() {
+    use rl_policy::train_step::{BenchBatch, adam, bench_step};
+    let cfg = TrackerNetConfig::default();
+    let run = || {
+        let f = FastNet::new(cfg, 11).unwrap();
+        let mut opt = adam(&f, 5e-5).unwrap();
+        for i in 0..3 {
+            let batch = BenchBatch::chunked(&cfg, 64, 16, 40 + i, &Device::Cpu).unwrap();
+            bench_step(&f, &mut opt, &batch).unwrap();
+        }
+        let p = vals(
+            f.named_vars()
+                .iter()
+                .find(|(k, _)| k == "params")
+                .unwrap()
+                .1
+                .as_tensor(),
+        );
+        (p, f.running_stats())
+    };
+    let (a, sa) = run();
+    let (b, sb) = run();
+    assert!(
+        a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()),
+        "parameters differ"
+    );
+    assert_eq!(sa, sb);
+}
