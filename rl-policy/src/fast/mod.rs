@@ -674,24 +674,21 @@ impl NetOp {
                 let mut grad = e.take(e.layout.len);
                 let s0 = ci * SAMPLE_CHUNK;
                 let n = SAMPLE_CHUNK.min(b - s0);
-                let r = |v: &[f32], per: usize| -> std::ops::Range<usize> {
-                    let _ = v;
-                    s0 * per..(s0 + n) * per
-                };
+                let r = |per: usize| s0 * per..(s0 + n) * per;
                 let aref = TActsRef {
-                    a4: &acts.a4[r(&acts.a4, na)],
-                    w: &acts.w[r(&acts.w, d.flat_w)],
-                    feat: &acts.feat[r(&acts.feat, d.fd)],
-                    h0: &acts.h0[r(&acts.h0, d.h0)],
-                    h1: &acts.h1[r(&acts.h1, d.h1)],
-                    mean: &acts.mean[r(&acts.mean, d.a)],
-                    c1: &acts.c1[r(&acts.c1, d.ch)],
+                    a4: &acts.a4[r(na)],
+                    w: &acts.w[r(d.flat_w)],
+                    feat: &acts.feat[r(d.fd)],
+                    h0: &acts.h0[r(d.h0)],
+                    h1: &acts.h1[r(d.h1)],
+                    mean: &acts.mean[r(d.a)],
+                    c1: &acts.c1[r(d.ch)],
                 };
                 let up = TGrads {
-                    mean: &gm[r(&gm, d.a)],
-                    value: &gv[r(&gv, 1)],
-                    w: &gw[r(&gw, d.flat_w)],
-                    z: &gz[r(&gz, d.f * d.hw)],
+                    mean: &gm[r(d.a)],
+                    value: &gv[r(1)],
+                    w: &gw[r(d.flat_w)],
+                    z: &gz[r(d.f * d.hw)],
                 };
                 temporal::backward(
                     d, &tp, &e.to, zref, s0, n, &aref, &up, &mut grad, dzc, &mut w.tp,
@@ -718,7 +715,6 @@ impl NetOp {
             .map(|ci| {
                 let mut w = e.worker();
                 let mut acc = EncGrads::new(d);
-                acc.zero();
                 let mut zbuf = vec![0f32; d.hw];
                 w.sp.want_argmax = true;
                 for u in ci * FRAME_CHUNK..((ci + 1) * FRAME_CHUNK).min(nu) {
@@ -738,7 +734,6 @@ impl NetOp {
             })
             .collect();
         let mut eg = EncGrads::new(d);
-        eg.zero();
         for g in &egrads {
             eg.add(g);
         }

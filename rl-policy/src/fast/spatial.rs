@@ -106,25 +106,6 @@ impl EncGrads {
         }
     }
 
-    pub fn zero(&mut self) {
-        for v in [
-            &mut self.a1,
-            &mut self.a23,
-            &mut self.dgamma,
-            &mut self.dbeta,
-            &mut self.dfc1,
-            &mut self.dfc1b,
-            &mut self.dfc2,
-            &mut self.dfc2b,
-            &mut self.dsa,
-            &mut self.dw3,
-        ] {
-            v.fill(0.0);
-        }
-        self.dsab = 0.0;
-        self.db3 = 0.0;
-    }
-
     pub fn add(&mut self, o: &Self) {
         let add = |a: &mut Vec<f32>, b: &Vec<f32>| a.iter_mut().zip(b).for_each(|(x, y)| *x += y);
         add(&mut self.a1, &o.a1);
