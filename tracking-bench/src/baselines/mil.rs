@@ -9,6 +9,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+use super::simd;
 use super::tracker::{ImageView, Rect, Tracker, TrackerError, check_box};
 
 /// MIL's parameters. `Default` is OpenCV's `TrackerMIL::Params()`.
@@ -66,6 +67,17 @@ struct HaarRect {
     weight: f32,
 }
 
+/// A rectangle ready to evaluate on the integral image: the offsets of its four corners
+/// from the patch corner's index, and `weight / area`.
+#[derive(Debug, Clone, Copy)]
+struct RectTap {
+    tl: usize,
+    tr: usize,
+    bl: usize,
+    br: usize,
+    scale: f32,
+}
+
 /// Online Gaussian stump: class-conditional Gaussians of one feature (OpenCV's
 /// `ClfOnlineStump`: the mean blended first, the variance then blended with the mean
 /// squared deviation from the new mean).
@@ -74,9 +86,29 @@ struct Stump {
     mu: [f32; 2],
     var: [f32; 2],
     trained: bool,
+    // Cached by `refresh`: 1 / (2 var_k) and 0.5 (ln var_0 - ln var_1).
+    inv2v: [f32; 2],
+    c: f32,
 }
 
 impl Stump {
+    fn new() -> Self {
+        let mut s = Self {
+            mu: [0.0; 2],
+            var: [1.0; 2],
+            trained: false,
+            inv2v: [0.0; 2],
+            c: 0.0,
+        };
+        s.refresh();
+        s
+    }
+
+    fn refresh(&mut self) {
+        self.inv2v = self.var.map(|v| 1.0 / (2.0 * v + f32::MIN_POSITIVE));
+        self.c = 0.5 * (self.var[0].ln() - self.var[1].ln());
+    }
+
     fn update(&mut self, pos: &[f32], neg: &[f32], lr: f32) {
         for (k, xs) in [(1usize, pos), (0, neg)] {
             if xs.is_empty() {
@@ -95,40 +127,49 @@ impl Stump {
             }
         }
         self.trained = true;
+        self.refresh();
     }
 
     /// `log p(x | pos) - log p(x | neg)` under the two Gaussians.
-    #[inline]
+    #[inline(always)]
     fn classify(&self, x: f32) -> f32 {
-        let l = |k: usize| {
-            let d = x - self.mu[k];
-            -d * d / (2.0 * self.var[k] + f32::MIN_POSITIVE) - 0.5 * self.var[k].ln()
-        };
-        l(1) - l(0)
+        let (d1, d0) = (x - self.mu[1], x - self.mu[0]);
+        d0 * d0 * self.inv2v[0] - d1 * d1 * self.inv2v[1] + self.c
     }
 }
 
 /// A patch's top-left corner, pixels.
 type Corner = (usize, usize);
 
-/// The MIL tracker.
+/// The MIL tracker. All buffers are sized at `init`; `update` allocates nothing.
 #[derive(Debug)]
 pub struct Mil {
     /// Parameters.
     pub params: MilParams,
     rng: ChaCha8Rng,
     target: Rect,
-    features: Vec<Vec<HaarRect>>,
+    // The feature pool, flattened: feature `f` is `taps[starts[f]..starts[f + 1]]`.
+    taps: Vec<RectTap>,
+    starts: Vec<usize>,
     stumps: Vec<Stump>,
     selected: Vec<usize>,
-    integral: Vec<f64>,
+    // Integral image of the grey frame, `(w + 1) x (h + 1)`, exact in wrapping u32.
+    integral: Vec<u32>,
     iw: usize,
     ih: usize,
-    // Scratch: feature values of samples, feature-major.
+    // Scratch.
+    pos: Vec<Corner>,
+    neg: Vec<Corner>,
     pos_vals: Vec<f32>,
     neg_vals: Vec<f32>,
     h_pos: Vec<f32>,
     h_neg: Vec<f32>,
+    used: Vec<bool>,
+    nll: Vec<f32>,
+    fp: Vec<f32>,
+    fn_: Vec<f32>,
+    row_feature: Vec<f32>,
+    scores: Vec<f32>,
 }
 
 impl Default for Mil {
@@ -137,55 +178,132 @@ impl Default for Mil {
     }
 }
 
-/// Samples of `ln(1 + e^-a)` on `[0, SOFTPLUS_MAX]`.
-const SOFTPLUS_N: usize = 4096;
-/// Beyond this, `ln(1 + e^-a)` < 3.1e-7 and is taken as 0.
-const SOFTPLUS_MAX: f32 = 15.0;
-
-fn softplus_table() -> &'static [f32; SOFTPLUS_N + 2] {
-    static T: std::sync::OnceLock<[f32; SOFTPLUS_N + 2]> = std::sync::OnceLock::new();
-    T.get_or_init(|| {
-        std::array::from_fn(|i| {
-            let a = i as f64 * SOFTPLUS_MAX as f64 / SOFTPLUS_N as f64;
-            (-a).exp().ln_1p() as f32
-        })
-    })
+/// `e^-a` for `a >= 0`, branch-free so that loops over it vectorise: range reduction to
+/// `2^n e^r` (|r| <= ln2 / 2) with a degree-7 Taylor polynomial (relative error below
+/// 1e-8 before rounding). `a` is clamped to 30, where `1 + e^-a` is 1 in f32 anyway; the
+/// clamp keeps every intermediate a normal number (subnormals are slow).
+#[inline(always)]
+fn exp_neg(a: f32) -> f32 {
+    const LOG2E: f32 = std::f32::consts::LOG2_E;
+    // 1.5 * 2^23: adding it rounds to an integer held in the low mantissa bits.
+    const MAGIC: f32 = 12_582_912.0;
+    // ln 2 split in two (Cody and Waite) so that `x - n ln2` is exact enough.
+    const LN2_HI: f32 = 0.693_359_4;
+    const LN2_LO: f32 = -2.121_944_4e-4;
+    let x = -a.min(30.0);
+    let shifted = x * LOG2E + MAGIC;
+    let n = shifted - MAGIC;
+    let u = (x - n * LN2_HI) - n * LN2_LO;
+    let p = 1.0
+        + u * (1.0
+            + u * (0.5
+                + u * (1.0 / 6.0
+                    + u * (1.0 / 24.0 + u * (1.0 / 120.0 + u * (1.0 / 720.0 + u / 5040.0))))));
+    let ni = shifted.to_bits().wrapping_sub(MAGIC.to_bits()) as i32;
+    p * f32::from_bits(((ni + 127) as u32) << 23)
 }
 
-/// `ln(1 + e^x) = max(x, 0) + ln(1 + e^-|x|)`, the second term interpolated from a table
-/// (largest error about 2e-8; the selection loop evaluates it 1.2 million times per frame).
-#[inline]
-fn softplus(x: f32) -> f32 {
-    let a = x.abs();
-    let tail = if a >= SOFTPLUS_MAX {
-        0.0
-    } else {
-        let t = softplus_table();
-        let p = a * (SOFTPLUS_N as f32 / SOFTPLUS_MAX);
-        let i = p as usize;
-        let f = p - i as f32;
-        t[i] + f * (t[i + 1] - t[i])
-    };
-    x.max(0.0) + tail
+/// `ln x` for positive normal `x`, branch-free: `x = 2^e m` with `m` in `[sqrt(1/2),
+/// sqrt(2))`, `ln m = 2 atanh(z)`, `z = (m - 1) / (m + 1)` (|z| < 0.172) by its odd series to
+/// the 9th power (error below 1e-9 before rounding).
+#[inline(always)]
+fn ln_pos(x: f32) -> f32 {
+    let bits = x.to_bits();
+    let mut e = ((bits >> 23) & 0xff) as i32 - 127;
+    let mut m = f32::from_bits((bits & 0x007f_ffff) | 0x3f80_0000);
+    let big = m > std::f32::consts::SQRT_2;
+    m = if big { 0.5 * m } else { m };
+    e += big as i32;
+    let z = (m - 1.0) / (m + 1.0);
+    let z2 = z * z;
+    let series = 1.0 + z2 * (1.0 / 3.0 + z2 * (1.0 / 5.0 + z2 * (1.0 / 7.0 + z2 / 9.0)));
+    e as f32 * std::f32::consts::LN_2 + 2.0 * z * series
 }
 
-/// `sum_i softplus(h_i + v_i)` with eight independent accumulators (the serial sum was
-/// latency-bound).
-fn softplus_sum(h: &[f32], v: &[f32]) -> f32 {
-    let mut acc = [0f32; 8];
-    let (ch, cv) = (h.chunks_exact(8), v.chunks_exact(8));
-    let rest: f32 = ch
-        .remainder()
-        .iter()
-        .zip(cv.remainder())
-        .map(|(a, b)| softplus(a + b))
-        .sum();
-    for (a, b) in ch.zip(cv) {
-        for k in 0..8 {
-            acc[k] += softplus(a[k] + b[k]);
+/// Samples between two folds of the lane products into logarithms (each factor is at
+/// most 2, so a product stays below 2^64).
+const FOLD: usize = 64;
+
+/// Per lane, `sum_j softplus(h_j + v[j][lane])` over the rows `v` (16 lanes each), with
+/// `softplus(x) = max(x, 0) + ln(1 + e^-|x|)`: the first terms summed, the second as the
+/// logarithm of the product of the factors (one logarithm per 64 samples, not per sample).
+#[inline(always)]
+fn softplus_sums(h: &[f32], v: &[f32], stride: usize, lanes: usize) -> [f32; 16] {
+    let (mut lin, mut prod, mut logs) = ([0f32; 16], [1f32; 16], [0f32; 16]);
+    for (j, &hj) in h.iter().enumerate() {
+        if j > 0 && j % FOLD == 0 {
+            for k in 0..16 {
+                logs[k] += ln_pos(prod[k]);
+                prod[k] = 1.0;
+            }
+        }
+        let row = &v[j * stride + lanes..][..16];
+        for k in 0..16 {
+            let x = hj + row[k];
+            lin[k] += x.max(0.0);
+            prod[k] *= 1.0 + exp_neg(x.abs());
         }
     }
-    acc.iter().sum::<f32>() + rest
+    std::array::from_fn(|k| lin[k] + (logs[k] + ln_pos(prod[k])))
+}
+
+simd::dispatched! {
+    /// The bag negative log-likelihood of adding each feature to the strong classifier,
+    /// sixteen features at a time: `h_pos`, `h_neg` are the strong classifier's outputs on
+    /// the samples, `pv`, `nv` each feature's weak outputs, sample-major with `stride`
+    /// (a multiple of 16) features per row; `out` gets `INFINITY` for used features.
+    fn bag_nll(
+        h_pos: &[f32],
+        pv: &[f32],
+        h_neg: &[f32],
+        nv: &[f32],
+        stride: usize,
+        used: &[bool],
+        out: &mut [f32],
+    ) -> () {
+        let (np, nn) = (h_pos.len().max(1) as f32, h_neg.len().max(1) as f32);
+        for c in 0..stride / 16 {
+            let lanes = 16 * c;
+            // Positive bag: p = 1 - prod(1 - sigma(H + h)) = 1 - exp(-sum softplus(H + h)).
+            let sp = softplus_sums(h_pos, pv, stride, lanes);
+            // Negatives: -log(1 - sigma(H + h)) = softplus(H + h) (OpenCV adds 1e-5
+            // inside the log; immaterial except where it saturates).
+            let sn = softplus_sums(h_neg, nv, stride, lanes);
+            let o = &mut out[lanes..lanes + 16];
+            let u = &used[lanes..lanes + 16];
+            for k in 0..16 {
+                let p_bag = 1.0 - exp_neg(sp[k]);
+                let pos_nll = -ln_pos(p_bag + 1e-5);
+                // OpenCV weighs the two terms by their sample counts.
+                let nll = pos_nll / np + sn[k] / nn;
+                o[k] = if u[k] { f32::INFINITY } else { nll };
+            }
+        }
+    }
+}
+
+simd::dispatched! {
+    /// `out[x] += scale * rect sum` for a row of patch corners starting at index `base`
+    /// of the integral image (wrapping arithmetic: exact for any rectangle under 2^24
+    /// pixels of u8).
+    fn add_rect_row(integral: &[u32], base: usize, t: RectTap, out: &mut [f32]) -> () {
+        let n = out.len();
+        let (a, b) = (&integral[base + t.tl..][..n], &integral[base + t.tr..][..n]);
+        let (c, d) = (&integral[base + t.bl..][..n], &integral[base + t.br..][..n]);
+        for i in 0..n {
+            let s = d[i].wrapping_sub(b[i]).wrapping_sub(c[i]).wrapping_add(a[i]);
+            out[i] += t.scale * s as f32;
+        }
+    }
+}
+
+simd::dispatched! {
+    /// `scores[x] += stump(feature[x])`.
+    fn add_classified(s: Stump, feature: &[f32], scores: &mut [f32]) -> () {
+        for (o, &x) in scores.iter_mut().zip(feature) {
+            *o += s.classify(x);
+        }
+    }
 }
 
 impl Mil {
@@ -195,159 +313,189 @@ impl Mil {
             params,
             rng: ChaCha8Rng::seed_from_u64(params.seed),
             target: Rect::default(),
-            features: Vec::new(),
+            taps: Vec::new(),
+            starts: Vec::new(),
             stumps: Vec::new(),
             selected: Vec::new(),
             integral: Vec::new(),
             iw: 0,
             ih: 0,
+            pos: Vec::new(),
+            neg: Vec::new(),
             pos_vals: Vec::new(),
             neg_vals: Vec::new(),
             h_pos: Vec::new(),
             h_neg: Vec::new(),
+            used: Vec::new(),
+            nll: Vec::new(),
+            fp: Vec::new(),
+            fn_: Vec::new(),
+            row_feature: Vec::new(),
+            scores: Vec::new(),
         }
     }
 
+    /// The integral image of the frame's grey levels, converted as OpenCV's `cvtColor`
+    /// does for 8-bit images (BT.601 weights in 14-bit fixed point, rounded).
     fn build_integral(&mut self, frame: &ImageView<'_>) {
         let (w, h) = (frame.width, frame.height);
         self.iw = w + 1;
         self.ih = h + 1;
         self.integral.clear();
-        self.integral.resize(self.iw * self.ih, 0.0);
+        self.integral.resize(self.iw * self.ih, 0);
+        let iw = self.iw;
         for y in 0..h {
-            let mut row = 0.0;
+            let mut row = 0u32;
+            let src = &frame.rgb[y * w * 3..(y + 1) * w * 3];
+            let (above, below) = self.integral[y * iw..(y + 2) * iw].split_at_mut(iw);
             for x in 0..w {
-                let i = (y * w + x) * 3;
-                let g = 0.299 * frame.rgb[i] as f64
-                    + 0.587 * frame.rgb[i + 1] as f64
-                    + 0.114 * frame.rgb[i + 2] as f64;
-                row += g;
-                self.integral[(y + 1) * self.iw + x + 1] = self.integral[y * self.iw + x + 1] + row;
+                let p = &src[x * 3..x * 3 + 3];
+                let g = (p[0] as u32 * 4899 + p[1] as u32 * 9617 + p[2] as u32 * 1868 + 8192) >> 14;
+                row = row.wrapping_add(g);
+                below[x + 1] = above[x + 1].wrapping_add(row);
             }
         }
-    }
-
-    #[inline]
-    fn rect_sum(&self, x: usize, y: usize, w: usize, h: usize) -> f64 {
-        let iw = self.iw;
-        self.integral[(y + h) * iw + x + w]
-            - self.integral[y * iw + x + w]
-            - self.integral[(y + h) * iw + x]
-            + self.integral[y * iw + x]
     }
 
     /// Value of feature `f` on the patch with corner `(px, py)` (inside the image).
     #[inline]
     fn feature(&self, f: usize, px: usize, py: usize) -> f32 {
-        self.features[f]
+        let base = py * self.iw + px;
+        let ii = &self.integral;
+        self.taps[self.starts[f]..self.starts[f + 1]]
             .iter()
-            .map(|r| {
-                r.weight as f64 * self.rect_sum(px + r.x, py + r.y, r.w, r.h) / (r.w * r.h) as f64
+            .map(|t| {
+                let s = ii[base + t.br]
+                    .wrapping_sub(ii[base + t.tr])
+                    .wrapping_sub(ii[base + t.bl])
+                    .wrapping_add(ii[base + t.tl]);
+                t.scale * s as f32
             })
-            .sum::<f64>() as f32
+            .sum()
     }
 
-    /// Patch corners whose offset from `center` is within `[inner, outer)`, inside the
-    /// image; at most `max` of them (a random subset).
-    fn sample(
+    /// Whether a corner offset `(dx, dy)` lies in the annulus `[inner, outer)`.
+    #[inline]
+    fn in_annulus(dx: isize, dy: isize, inner: f64, outer: f64) -> bool {
+        let d = ((dx * dx + dy * dy) as f64).sqrt();
+        d >= inner && d < outer
+    }
+
+    /// The range of corners `c + [-r, r]` that keep a `len`-pixel box inside `size`
+    /// pixels (empty when none does).
+    fn corner_range(c: isize, r: isize, len: usize, size: usize) -> std::ops::Range<isize> {
+        let hi = size as isize - len as isize;
+        (c - r).max(0)..(c + r).min(hi) + 1
+    }
+
+    /// Fills `out` with the patch corners whose offset from `corner` is within
+    /// `[inner, outer)`, inside the image; at most `max` of them (a random subset).
+    fn sample_into(
         &mut self,
+        out: &mut Vec<Corner>,
         corner: (f64, f64),
         inner: f64,
         outer: f64,
         max: usize,
-    ) -> Vec<(usize, usize)> {
-        let (bw, bh) = (
-            self.target.w.round() as usize,
-            self.target.h.round() as usize,
-        );
+    ) {
+        let (bw, bh) = self.box_size();
         let (cx, cy) = (corner.0.round() as isize, corner.1.round() as isize);
         let r = outer.ceil() as isize;
-        let mut v = Vec::new();
-        for dy in -r..=r {
-            for dx in -r..=r {
-                let d = ((dx * dx + dy * dy) as f64).sqrt();
-                if d < inner || d >= outer {
-                    continue;
+        out.clear();
+        for y in Self::corner_range(cy, r, bh, self.ih - 1) {
+            for x in Self::corner_range(cx, r, bw, self.iw - 1) {
+                if Self::in_annulus(x - cx, y - cy, inner, outer) {
+                    out.push((x as usize, y as usize));
                 }
-                let (x, y) = (cx + dx, cy + dy);
-                if x < 0 || y < 0 || x as usize + bw > self.iw - 1 || y as usize + bh > self.ih - 1
-                {
-                    continue;
-                }
-                v.push((x as usize, y as usize));
             }
         }
-        if v.len() > max {
+        if out.len() > max {
             // Partial Fisher-Yates: a uniform random subset of `max`.
             for i in 0..max {
-                let j = self.rng.random_range(i..v.len());
-                v.swap(i, j);
+                let j = self.rng.random_range(i..out.len());
+                out.swap(i, j);
             }
-            v.truncate(max);
+            out.truncate(max);
         }
-        v
     }
 
-    /// Online MILBoost: update every weak classifier, then greedily select the features
-    /// that maximise the bag log-likelihood.
-    fn learn(&mut self, pos: &[(usize, usize)], neg: &[(usize, usize)]) {
-        let nf = self.features.len();
-        let (np, nn) = (pos.len(), neg.len());
+    fn box_size(&self) -> (usize, usize) {
+        (
+            self.target.w.round() as usize,
+            self.target.h.round() as usize,
+        )
+    }
+
+    /// Online MILBoost on the samples in `self.pos` and `self.neg`: update every weak
+    /// classifier, then greedily select the features that maximise the bag log-likelihood.
+    fn learn(&mut self) {
+        let nf = self.stumps.len();
+        // Weak outputs sample-major, features padded to a multiple of 16 (the padding
+        // lanes are marked used, so they are never selected).
+        let stride = nf.div_ceil(16) * 16;
+        let (np, nn) = (self.pos.len(), self.neg.len());
         let mut pv = std::mem::take(&mut self.pos_vals);
         let mut nv = std::mem::take(&mut self.neg_vals);
-        pv.resize(nf * np, 0.0);
-        nv.resize(nf * nn, 0.0);
+        pv.clear();
+        pv.resize(stride * np, 0.0);
+        nv.clear();
+        nv.resize(stride * nn, 0.0);
+        let lr = self.params.learning_rate;
+        let (mut fp, mut fn_) = (std::mem::take(&mut self.fp), std::mem::take(&mut self.fn_));
+        fp.resize(np, 0.0);
+        fn_.resize(nn, 0.0);
         for f in 0..nf {
-            for (k, &(x, y)) in pos.iter().enumerate() {
-                pv[f * np + k] = self.feature(f, x, y);
+            for (v, &(x, y)) in fp.iter_mut().zip(&self.pos) {
+                *v = self.feature(f, x, y);
             }
-            for (k, &(x, y)) in neg.iter().enumerate() {
-                nv[f * nn + k] = self.feature(f, x, y);
+            for (v, &(x, y)) in fn_.iter_mut().zip(&self.neg) {
+                *v = self.feature(f, x, y);
             }
-            let lr = self.params.learning_rate;
-            self.stumps[f].update(&pv[f * np..(f + 1) * np], &nv[f * nn..(f + 1) * nn], lr);
-            // Replace the values by the classifier outputs h_f(x).
+            self.stumps[f].update(&fp, &fn_, lr);
+            // Store the classifier outputs h_f(x).
             let s = self.stumps[f];
-            for v in pv[f * np..(f + 1) * np]
-                .iter_mut()
-                .chain(nv[f * nn..(f + 1) * nn].iter_mut())
-            {
-                *v = s.classify(*v);
+            for (j, &x) in fp.iter().enumerate() {
+                pv[j * stride + f] = s.classify(x);
+            }
+            for (j, &x) in fn_.iter().enumerate() {
+                nv[j * stride + f] = s.classify(x);
             }
         }
+        self.fp = fp;
+        self.fn_ = fn_;
         self.h_pos.clear();
         self.h_pos.resize(np, 0.0);
         self.h_neg.clear();
         self.h_neg.resize(nn, 0.0);
         self.selected.clear();
-        let mut used = vec![false; nf];
+        self.used.clear();
+        self.used.resize(stride, false);
+        self.used[nf..].iter_mut().for_each(|u| *u = true);
+        self.nll.resize(stride, 0.0);
         for _ in 0..self.params.num_selected.min(nf) {
+            bag_nll(
+                &self.h_pos,
+                &pv,
+                &self.h_neg,
+                &nv,
+                stride,
+                &self.used,
+                &mut self.nll,
+            );
             let mut best = (f32::INFINITY, 0);
-            for f in 0..nf {
-                if used[f] {
-                    continue;
-                }
-                // Positive bag: p = 1 - prod(1 - sigma(H + h)) = 1 - exp(-sum softplus(H + h)).
-                let s = softplus_sum(&self.h_pos, &pv[f * np..(f + 1) * np]);
-                let p_bag = 1.0 - (-s).exp();
-                let pos_nll = -(p_bag + 1e-5).ln();
-                // Negatives: -log(1 - sigma(H + h)) = softplus(H + h) (OpenCV adds 1e-5
-                // inside the log; immaterial except where it saturates).
-                let neg_nll = softplus_sum(&self.h_neg, &nv[f * nn..(f + 1) * nn]);
-                // OpenCV weighs the two terms by their sample counts.
-                let nll = pos_nll / np.max(1) as f32 + neg_nll / nn.max(1) as f32;
-                if nll < best.0 {
+            for (f, &nll) in self.nll[..nf].iter().enumerate() {
+                if !self.used[f] && nll < best.0 {
                     best = (nll, f);
                 }
             }
             let f = best.1;
-            used[f] = true;
+            self.used[f] = true;
             self.selected.push(f);
-            for (h, v) in self.h_pos.iter_mut().zip(&pv[f * np..(f + 1) * np]) {
-                *h += v;
+            for (j, h) in self.h_pos.iter_mut().enumerate() {
+                *h += pv[j * stride + f];
             }
-            for (h, v) in self.h_neg.iter_mut().zip(&nv[f * nn..(f + 1) * nn]) {
-                *h += v;
+            for (j, h) in self.h_neg.iter_mut().enumerate() {
+                *h += nv[j * stride + f];
             }
         }
         self.pos_vals = pv;
@@ -358,21 +506,65 @@ impl Mil {
     /// which `TrackerMIL` uses both at initialisation and after every detection: all
     /// corners within `init_in_radius` as positives, and `init_max_neg` random corners
     /// from the annulus between `1.5 init_in_radius` and `2 search_window` as negatives.
-    fn training_samples(&mut self) -> (Vec<Corner>, Vec<Corner>) {
+    fn training_samples(&mut self) {
         let p = self.params;
         let c = self.corner();
-        let pos = self.sample(c, 0.0, p.init_in_radius, usize::MAX);
-        let neg = self.sample(
+        let mut pos = std::mem::take(&mut self.pos);
+        let mut neg = std::mem::take(&mut self.neg);
+        self.sample_into(&mut pos, c, 0.0, p.init_in_radius, usize::MAX);
+        self.sample_into(
+            &mut neg,
             c,
             1.5 * p.init_in_radius,
             2.0 * p.search_window,
             p.init_max_neg,
         );
-        (pos, neg)
+        self.pos = pos;
+        self.neg = neg;
     }
 
     fn corner(&self) -> (f64, f64) {
         (self.target.x, self.target.y)
+    }
+
+    /// The boosted classifier `H = sum_selected h_f` at every corner within
+    /// `search_window` of the current one, evaluated row by row over the bounding square
+    /// of the disc; the best corner (the first in row-major order on ties) and its score.
+    fn detect(&mut self) -> Option<(f32, Corner)> {
+        let (bw, bh) = self.box_size();
+        let c = self.corner();
+        let (cx, cy) = (c.0.round() as isize, c.1.round() as isize);
+        let outer = self.params.search_window;
+        let r = outer.ceil() as isize;
+        let (xs, ys) = (
+            Self::corner_range(cx, r, bw, self.iw - 1),
+            Self::corner_range(cy, r, bh, self.ih - 1),
+        );
+        if xs.is_empty() || ys.is_empty() {
+            return None;
+        }
+        let len = xs.len();
+        let mut best: Option<(f32, Corner)> = None;
+        for y in ys {
+            self.scores.clear();
+            self.scores.resize(len, 0.0);
+            let base = y as usize * self.iw + xs.start as usize;
+            for &f in &self.selected {
+                self.row_feature.clear();
+                self.row_feature.resize(len, 0.0);
+                for &t in &self.taps[self.starts[f]..self.starts[f + 1]] {
+                    add_rect_row(&self.integral, base, t, &mut self.row_feature);
+                }
+                add_classified(self.stumps[f], &self.row_feature, &mut self.scores);
+            }
+            for (i, x) in xs.clone().enumerate() {
+                let h = self.scores[i];
+                if Self::in_annulus(x - cx, y - cy, 0.0, outer) && best.is_none_or(|(b, _)| h > b) {
+                    best = Some((h, (x as usize, y as usize)));
+                }
+            }
+        }
+        best
     }
 }
 
@@ -393,70 +585,58 @@ impl Tracker for Mil {
             bw as f64,
             bh as f64,
         );
+        self.build_integral(&frame);
         // The feature pool: 2-6 rectangles each, random placement and weight in [-1, 1]
         // (Babenko's `HaarFtr::generate`).
-        self.features = (0..self.params.num_features)
-            .map(|_| {
-                let n = self.rng.random_range(2..=6);
-                (0..n)
-                    .map(|_| {
-                        let x = self.rng.random_range(0..bw - 2);
-                        let y = self.rng.random_range(0..bh - 2);
-                        let w = self.rng.random_range(1..=(bw - x - 1).max(1));
-                        let h = self.rng.random_range(1..=(bh - y - 1).max(1));
-                        HaarRect {
-                            x,
-                            y,
-                            w,
-                            h,
-                            weight: self.rng.random_range(-1.0..1.0),
-                        }
-                    })
-                    .collect()
-            })
-            .collect();
-        self.stumps = vec![
-            Stump {
-                mu: [0.0; 2],
-                var: [1.0; 2],
-                trained: false,
-            };
-            self.params.num_features
-        ];
-        self.build_integral(&frame);
-        let (pos, neg) = self.training_samples();
-        self.learn(&pos, &neg);
+        let iw = self.iw;
+        self.taps.clear();
+        self.starts.clear();
+        self.starts.push(0);
+        for _ in 0..self.params.num_features {
+            let n = self.rng.random_range(2..=6);
+            for _ in 0..n {
+                let x = self.rng.random_range(0..bw - 2);
+                let y = self.rng.random_range(0..bh - 2);
+                let w = self.rng.random_range(1..=(bw - x - 1).max(1));
+                let h = self.rng.random_range(1..=(bh - y - 1).max(1));
+                let r = HaarRect {
+                    x,
+                    y,
+                    w,
+                    h,
+                    weight: self.rng.random_range(-1.0..1.0),
+                };
+                self.taps.push(RectTap {
+                    tl: r.y * iw + r.x,
+                    tr: r.y * iw + r.x + r.w,
+                    bl: (r.y + r.h) * iw + r.x,
+                    br: (r.y + r.h) * iw + r.x + r.w,
+                    scale: r.weight / (r.w * r.h) as f32,
+                });
+            }
+            self.starts.push(self.taps.len());
+        }
+        self.stumps = vec![Stump::new(); self.params.num_features];
+        self.training_samples();
+        self.learn();
         Ok(())
     }
 
     fn update(&mut self, frame: ImageView<'_>) -> Option<(Rect, f64)> {
-        if self.features.is_empty() || frame.width + 1 != self.iw || frame.height + 1 != self.ih {
+        if self.stumps.is_empty() || frame.width + 1 != self.iw || frame.height + 1 != self.ih {
             return None;
         }
         self.build_integral(&frame);
-        let p = self.params;
-        let c = self.corner();
-        let candidates = self.sample(c, 0.0, p.search_window, usize::MAX);
-        let mut best = (f32::NEG_INFINITY, c);
-        for &(x, y) in &candidates {
-            let h: f32 = self
-                .selected
-                .iter()
-                .map(|&f| self.stumps[f].classify(self.feature(f, x, y)))
-                .sum();
-            if h > best.0 {
-                best = (h, (x as f64, y as f64));
-            }
-        }
-        if !best.0.is_finite() {
+        let (score, (x, y)) = self.detect()?;
+        if !score.is_finite() {
             return None;
         }
-        self.target.x = best.1.0;
-        self.target.y = best.1.1;
-        let (pos, neg) = self.training_samples();
-        self.learn(&pos, &neg);
+        self.target.x = x as f64;
+        self.target.y = y as f64;
+        self.training_samples();
+        self.learn();
         // Confidence: the boosted classifier's probability sigma(H) at the chosen patch.
-        let conf = 1.0 / (1.0 + (-best.0 as f64).exp());
+        let conf = 1.0 / (1.0 + (-score as f64).exp());
         Some((self.target, conf))
     }
 
@@ -470,14 +650,156 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_softplus_table_matches_the_function() {
-        for k in -4000..4000 {
-            let x = k as f32 * 0.01;
-            let exact = (x as f64).exp().ln_1p();
+    fn exp_neg_matches_the_function() {
+        for k in 0..40000 {
+            let a = k as f32 * 0.001;
+            let exact = (-(a as f64)).exp();
+            let got = exp_neg(a) as f64;
+            if a <= 30.0 {
+                assert!((got - exact).abs() <= 3e-7 * exact, "a = {a}");
+            } else {
+                assert!(got < 1e-13 && (1.0 + got as f32) == 1.0);
+            }
+        }
+        assert!(exp_neg(f32::INFINITY) < 1e-13);
+    }
+
+    #[test]
+    fn ln_pos_matches_the_function() {
+        for k in -3000..3000 {
+            let x = (k as f32 * 0.01).exp();
+            let exact = (x as f64).ln();
             assert!(
-                (softplus(x) as f64 - exact).abs() < 1e-6 * (1.0 + exact),
+                (ln_pos(x) as f64 - exact).abs() <= 2e-7 * (1.0 + exact.abs()),
                 "x = {x}"
             );
         }
+        assert_eq!(ln_pos(1.0), 0.0);
+    }
+
+    #[test]
+    fn softplus_sums_match_the_function() {
+        // Sample counts around the fold; values up to +-60 (saturated both ways).
+        for n in [0usize, 1, 25, 65, FOLD, FOLD + 1, 3 * FOLD + 5] {
+            let stride = 32;
+            let h: Vec<f32> = (0..n).map(|i| (i as f32 * 0.37).sin() * 40.0).collect();
+            let v: Vec<f32> = (0..n * stride)
+                .map(|i| (i as f32 * 1.3).cos() * 20.0)
+                .collect();
+            let got = softplus_sums(&h, &v, stride, 16);
+            for k in 0..16 {
+                let want: f64 = (0..n)
+                    .map(|j| ((h[j] + v[j * stride + 16 + k]) as f64).exp().ln_1p())
+                    .sum();
+                assert!(
+                    (got[k] as f64 - want).abs() <= 2e-6 * want + 1e-5,
+                    "n = {n}, lane {k}: {} vs {want}",
+                    got[k]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn bag_likelihoods_are_the_same_on_every_instruction_set() {
+        let (np, nn, stride) = (25, 65, 48);
+        let h_pos: Vec<f32> = (0..np).map(|i| (i as f32).sin() * 3.0).collect();
+        let h_neg: Vec<f32> = (0..nn).map(|i| (i as f32 * 0.7).cos() * 3.0).collect();
+        let pv: Vec<f32> = (0..np * stride)
+            .map(|i| (i as f32 * 0.11).sin() * 8.0)
+            .collect();
+        let nv: Vec<f32> = (0..nn * stride)
+            .map(|i| (i as f32 * 0.13).cos() * 8.0)
+            .collect();
+        let used: Vec<bool> = (0..stride).map(|f| f % 7 == 3).collect();
+        let mut out = vec![0.0; stride];
+        bag_nll(&h_pos, &pv, &h_neg, &nv, stride, &used, &mut out);
+        for f in 0..stride {
+            if used[f] {
+                assert_eq!(out[f], f32::INFINITY);
+                continue;
+            }
+            let sp = |j: usize| ((h_pos[j] + pv[j * stride + f]) as f64).exp().ln_1p();
+            let sn = |j: usize| ((h_neg[j] + nv[j * stride + f]) as f64).exp().ln_1p();
+            let s: f64 = (0..np).map(sp).sum();
+            let want = -(1.0 - (-s).exp() + 1e-5).ln() / np as f64
+                + (0..nn).map(sn).sum::<f64>() / nn as f64;
+            assert!((out[f] as f64 - want).abs() < 1e-4 * (1.0 + want), "{f}");
+        }
+        // The generic code path gives the same bits.
+        let mut generic = vec![0.0; stride];
+        for c in 0..stride / 16 {
+            let sp = softplus_sums(&h_pos, &pv, stride, 16 * c);
+            let sn = softplus_sums(&h_neg, &nv, stride, 16 * c);
+            for k in 0..16 {
+                let f = 16 * c + k;
+                let nll = -ln_pos(1.0 - exp_neg(sp[k]) + 1e-5) / np as f32 + sn[k] / nn as f32;
+                generic[f] = if used[f] { f32::INFINITY } else { nll };
+            }
+        }
+        assert_eq!(out, generic);
+    }
+
+    fn frame(w: usize, h: usize) -> Vec<u8> {
+        (0..w * h * 3)
+            .map(|i| ((i * 7919) % 251) as u8 ^ ((i / 97) as u8))
+            .collect()
+    }
+
+    #[test]
+    fn the_integral_image_sums_opencv_grey_levels_exactly() {
+        let (w, h) = (23, 17);
+        let rgb = frame(w, h);
+        let mut m = Mil::default();
+        m.build_integral(&ImageView::new(w, h, &rgb).unwrap());
+        let grey = |x: usize, y: usize| {
+            let p = &rgb[(y * w + x) * 3..];
+            ((0.299 * p[0] as f64 + 0.587 * p[1] as f64 + 0.114 * p[2] as f64).round()) as i64
+        };
+        for (x0, y0, x1, y1) in [(0, 0, w, h), (3, 4, 9, 15), (22, 16, 23, 17)] {
+            let direct: i64 = (y0..y1)
+                .flat_map(|y| (x0..x1).map(move |x| (x, y)))
+                .map(|(x, y)| grey(x, y))
+                .sum();
+            let ii = &m.integral;
+            let s = ii[y1 * m.iw + x1]
+                .wrapping_sub(ii[y0 * m.iw + x1])
+                .wrapping_sub(ii[y1 * m.iw + x0])
+                .wrapping_add(ii[y0 * m.iw + x0]);
+            // The fixed-point conversion rounds a few levels differently from the exact
+            // weights, at most one level per pixel.
+            let n = ((x1 - x0) * (y1 - y0)) as i64;
+            assert!((s as i64 - direct).abs() <= n / 4 + 1, "{s} vs {direct}");
+        }
+    }
+
+    #[test]
+    fn detection_rows_agree_with_per_corner_features() {
+        let (w, h) = (64, 64);
+        let rgb = frame(w, h);
+        let v = ImageView::new(w, h, &rgb).unwrap();
+        let mut m = Mil::default();
+        m.init(v, Rect::new(20.0, 15.0, 10.0, 30.0)).unwrap();
+        let (score, (bx, by)) = m.detect().unwrap();
+        // Brute force over the same disc.
+        let (cx, cy) = (20isize, 15isize);
+        let mut best = (f32::NEG_INFINITY, (0, 0));
+        for y in 0..=(h - 30) as isize {
+            for x in 0..=(w - 10) as isize {
+                if !Mil::in_annulus(x - cx, y - cy, 0.0, 25.0) {
+                    continue;
+                }
+                let s: f32 = m
+                    .selected
+                    .iter()
+                    .map(|&f| m.stumps[f].classify(m.feature(f, x as usize, y as usize)))
+                    .sum();
+                if s > best.0 {
+                    best = (s, (x as usize, y as usize));
+                }
+            }
+        }
+        assert!((score - best.0).abs() <= 1e-3 * (1.0 + best.0.abs()));
+        assert_eq!((bx, by), best.1);
     }
 }

@@ -19,6 +19,7 @@ pub mod fft2;
 pub mod kcf;
 pub mod mil;
 pub mod sequence;
+mod simd;
 pub mod three_stage;
 pub mod tracker;
 
