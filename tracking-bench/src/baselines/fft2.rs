@@ -60,17 +60,9 @@ impl Fft2 {
             (&self.row_fwd, &self.col_fwd)
         };
         rf.process_with_scratch(data, &mut self.scratch);
-        for y in 0..r {
-            for x in 0..c {
-                self.transposed[x * r + y] = data[y * c + x];
-            }
-        }
+        transpose(data, &mut self.transposed, r, c);
         cf.process_with_scratch(&mut self.transposed, &mut self.scratch);
-        for x in 0..c {
-            for y in 0..r {
-                data[y * c + x] = self.transposed[x * r + y];
-            }
-        }
+        transpose(&self.transposed, data, c, r);
     }
 
     /// Forward transform in place (unnormalised).
@@ -85,6 +77,49 @@ impl Fft2 {
         let s = 1.0 / (self.rows * self.cols) as f32;
         for v in data.iter_mut() {
             *v *= s;
+        }
+    }
+
+    /// Forward transform in place, leaving the spectrum transposed (`cols x rows`
+    /// row-major: frequency `(ky, kx)` at `kx * rows + ky`). One transposition fewer than
+    /// [`Fft2::forward`]; for callers that only multiply spectra element-wise and go back
+    /// with [`Fft2::inverse_transposed`].
+    pub fn forward_transposed(&mut self, data: &mut [Complex32]) {
+        let (r, c) = (self.rows, self.cols);
+        debug_assert_eq!(data.len(), r * c);
+        self.row_fwd.process_with_scratch(data, &mut self.scratch);
+        transpose(data, &mut self.transposed, r, c);
+        self.col_fwd
+            .process_with_scratch(&mut self.transposed, &mut self.scratch);
+        data.copy_from_slice(&self.transposed);
+    }
+
+    /// Inverse of [`Fft2::forward_transposed`]: a transposed spectrum in, the `rows x
+    /// cols` signal out, scaled by `1 / (rows * cols)`.
+    pub fn inverse_transposed(&mut self, data: &mut [Complex32]) {
+        let (r, c) = (self.rows, self.cols);
+        debug_assert_eq!(data.len(), r * c);
+        self.col_inv.process_with_scratch(data, &mut self.scratch);
+        transpose(data, &mut self.transposed, c, r);
+        self.row_inv
+            .process_with_scratch(&mut self.transposed, &mut self.scratch);
+        let s = 1.0 / (r * c) as f32;
+        for (o, v) in data.iter_mut().zip(&self.transposed) {
+            *o = v * s;
+        }
+    }
+}
+
+/// `dst (cols x rows) = src (rows x cols)` transposed, in 8 x 8 tiles.
+fn transpose(src: &[Complex32], dst: &mut [Complex32], rows: usize, cols: usize) {
+    const T: usize = 8;
+    for y0 in (0..rows).step_by(T) {
+        for x0 in (0..cols).step_by(T) {
+            for y in y0..(y0 + T).min(rows) {
+                for x in x0..(x0 + T).min(cols) {
+                    dst[x * rows + y] = src[y * cols + x];
+                }
+            }
         }
     }
 }
@@ -113,5 +148,27 @@ mod tests {
                 .iter()
                 .all(|v| (v - Complex32::new(1.0, 0.0)).norm() < 1e-6)
         );
+    }
+
+    #[test]
+    fn the_transposed_spectrum_is_the_spectrum_transposed() {
+        let (r, c) = (6, 10);
+        let mut f = Fft2::new(r, c);
+        let orig: Vec<Complex32> = (0..r * c)
+            .map(|i| Complex32::new((i as f32 * 0.7).sin(), (i as f32 * 0.3).cos()))
+            .collect();
+        let mut plain = orig.clone();
+        f.forward(&mut plain);
+        let mut t = orig.clone();
+        f.forward_transposed(&mut t);
+        for ky in 0..r {
+            for kx in 0..c {
+                assert!((t[kx * r + ky] - plain[ky * c + kx]).norm() < 1e-5);
+            }
+        }
+        f.inverse_transposed(&mut t);
+        for (a, b) in t.iter().zip(&orig) {
+            assert!((a - b).norm() < 1e-5);
+        }
     }
 }

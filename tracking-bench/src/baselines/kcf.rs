@@ -8,7 +8,9 @@ use rustfft::num_complex::Complex32;
 use serde::{Deserialize, Serialize};
 
 use super::color_names;
+use super::approx::exp_neg;
 use super::fft2::Fft2;
+use super::simd;
 use super::tracker::{ImageView, Rect, Tracker, TrackerError, check_box};
 
 /// KCF's parameters. `Default` is OpenCV's `TrackerKCF::Params()`.
@@ -89,8 +91,12 @@ pub struct Kcf {
     spec_a: Vec<Complex32>,
     spec_b: Vec<Complex32>,
     acc: Vec<Complex32>,
-    // Index of the frequency -k for each k.
-    mirror: Vec<u32>,
+    // Spectral accumulators of the kernel correlation (see `kernel_correlation`).
+    pair_sq: Vec<f32>,
+    single_sq: Vec<f32>,
+    cross: Vec<f32>,
+    // Colour-names table offsets of the window's pixels.
+    idx: Vec<u32>,
     small: Vec<u8>,
     small_dims: (usize, usize),
 }
@@ -126,7 +132,10 @@ impl Kcf {
             spec_a: Vec::new(),
             spec_b: Vec::new(),
             acc: Vec::new(),
-            mirror: Vec::new(),
+            pair_sq: Vec::new(),
+            single_sq: Vec::new(),
+            cross: Vec::new(),
+            idx: Vec::new(),
             small: Vec::new(),
             small_dims: (0, 0),
         }
@@ -173,9 +182,11 @@ impl Kcf {
         let mut gray = std::mem::take(&mut self.x_gray);
         let mut cn = std::mem::take(&mut self.x_cn);
         let hann = std::mem::take(&mut self.hann);
+        let mut idx = std::mem::take(&mut self.idx);
         let img = self.working(frame);
-        Self::extract(img, roi, size, &hann, &mut gray, &mut cn);
+        Self::extract(img, roi, size, &hann, &mut idx, &mut gray, &mut cn);
         self.hann = hann;
+        self.idx = idx;
         (gray, cn)
     }
 
@@ -186,33 +197,12 @@ impl Kcf {
         roi: (f64, f64),
         size: (usize, usize),
         hann: &[f32],
+        idx: &mut [u32],
         gray: &mut [f32],
         cn: &mut [f32],
     ) {
-        let table = color_names::table();
         let (x0, y0) = (roi.0.round() as isize, roi.1.round() as isize);
-        let (w, h) = size;
-        let n = w * h;
-        let (iw, ih) = (img.width as isize, img.height as isize);
-        // Border replication: source coordinates clamped to the image.
-        for y in 0..h {
-            let sy = (y0 + y as isize).clamp(0, ih - 1) as usize;
-            let src_row = &img.rgb[sy * img.width * 3..(sy + 1) * img.width * 3];
-            for x in 0..w {
-                let sx = (x0 + x as isize).clamp(0, iw - 1) as usize;
-                let p = [src_row[sx * 3], src_row[sx * 3 + 1], src_row[sx * 3 + 2]];
-                let i = y * w + x;
-                let win = hann[i];
-                // OpenCV's grey conversion (BT.601), then /255 - 0.5.
-                let g =
-                    (0.299 * p[0] as f32 + 0.587 * p[1] as f32 + 0.114 * p[2] as f32) / 255.0 - 0.5;
-                gray[i] = g * win;
-                let row = &table[color_names::index(p) * 10..][..10];
-                for d in 0..10 {
-                    cn[d * n + i] = row[d] * win;
-                }
-            }
-        }
+        extract_features(img, x0, y0, size.0, hann, idx, gray, cn);
     }
 
     /// OpenCV's `updateProjectionMatrix`: blend the colour names' covariance with the
@@ -268,25 +258,14 @@ impl Kcf {
 
     /// `[grey, compress(cn)]` into `out` (`channels` planes).
     fn compress(&self, gray: &[f32], cn: &[f32], out: &mut [f32]) {
-        let n = self.size.0 * self.size.1;
-        let k = self.params.compressed_size;
-        out[..n].copy_from_slice(gray);
-        for j in 0..k {
-            let plane = &mut out[(1 + j) * n..(2 + j) * n];
-            plane.iter_mut().for_each(|o| *o = 0.0);
-            for d in 0..10 {
-                let p = self.proj[d * k + j];
-                for (o, x) in plane.iter_mut().zip(&cn[d * n..(d + 1) * n]) {
-                    *o += p * x;
-                }
-            }
-        }
+        project(gray, cn, &self.proj, self.params.compressed_size, out);
     }
 
     /// The Gaussian kernel correlation `k^{xz}` of two multi-channel feature maps (`same`:
     /// `z` is `x`),
     /// transformed: `exp(-max(0, |x|^2 + |z|^2 - 2 F^-1(sum_c conj(X_c) Z_c)) / (sigma^2 N))`
-    /// (TPAMI 2015 Eq. 31), written into `self.spec_b` in the Fourier domain.
+    /// (TPAMI 2015 Eq. 31), written into `self.spec_b` in the Fourier domain (transposed
+    /// layout, see [`Fft2::forward_transposed`]).
     fn kernel_correlation(&mut self, x: &[f32], z: &[f32], same: bool) {
         let (cols, rows) = self.size;
         let n = cols * rows;
@@ -294,11 +273,15 @@ impl Kcf {
         let fft = self.fft.as_mut().expect("initialised");
         let xx = dot8(x, x) as f32;
         let zz = if same { xx } else { dot8(z, z) as f32 };
-        self.acc.iter_mut().for_each(|v| *v = Complex32::default());
-        // Two real signals share one complex transform: with B = F(a + i b),
-        // A[k] = (B[k] + conj B[-k]) / 2 and B'[k] = (B[k] - conj B[-k]) / 2i, so
-        // |A|^2 + |B'|^2 = (|B[k]|^2 + |B[-k]|^2) / 2.
-        let mirror = &self.mirror;
+        // Two real signals share one complex transform: with S = F(a + i b),
+        // A[k] = (S[k] + conj S[-k]) / 2 and B[k] = (S[k] - conj S[-k]) / 2i.
+        // Auto-correlation: |A|^2 + |B|^2 = (|S[k]|^2 + |S[-k]|^2) / 2, so the pairs'
+        // |S|^2 are summed and symmetrised once at the end.
+        // Cross-correlation: conj(A) B = Im(S[-k] S[k]) / 2 - i (|S[k]|^2 - |S[-k]|^2) / 4,
+        // the first term per channel, the second (antisymmetric) once at the end.
+        self.pair_sq.iter_mut().for_each(|v| *v = 0.0);
+        self.single_sq.iter_mut().for_each(|v| *v = 0.0);
+        self.cross.iter_mut().for_each(|v| *v = 0.0);
         let mut c = 0;
         while c < ch {
             let first = &x[c * n..(c + 1) * n];
@@ -307,50 +290,30 @@ impl Kcf {
             } else {
                 Some(&z[c * n..(c + 1) * n])
             };
+            pack(&mut self.spec_a, first, second);
+            fft.forward_transposed(&mut self.spec_a);
             match second {
-                Some(s) => {
-                    for ((o, &a), &b) in self.spec_a.iter_mut().zip(first).zip(s) {
-                        *o = Complex32::new(a, b);
-                    }
-                }
-                None => {
-                    for (o, &a) in self.spec_a.iter_mut().zip(first) {
-                        *o = Complex32::new(a, 0.0);
-                    }
-                }
+                Some(_) => add_norm_sq(&mut self.pair_sq, &self.spec_a),
+                None => add_norm_sq(&mut self.single_sq, &self.spec_a),
             }
-            fft.forward(&mut self.spec_a);
-            let spec = &self.spec_a;
-            match (same, second.is_some()) {
-                (true, true) => {
-                    for (k, acc) in self.acc.iter_mut().enumerate() {
-                        let (b, bm) = (spec[k], spec[mirror[k] as usize]);
-                        acc.re += 0.5 * (b.norm_sqr() + bm.norm_sqr());
-                    }
-                }
-                (true, false) => {
-                    for (acc, b) in self.acc.iter_mut().zip(spec) {
-                        acc.re += b.norm_sqr();
-                    }
-                }
-                (false, _) => {
-                    for (k, acc) in self.acc.iter_mut().enumerate() {
-                        let (b, bm) = (spec[k], spec[mirror[k] as usize].conj());
-                        let a1 = (b + bm) * 0.5;
-                        let a2 = (b - bm) * Complex32::new(0.0, -0.5);
-                        *acc += a1.conj() * a2;
-                    }
-                }
+            if !same {
+                add_mirror_products(&mut self.cross, &self.spec_a, rows, cols);
             }
             c += if same && second.is_some() { 2 } else { 1 };
         }
-        fft.inverse(&mut self.acc);
+        finish_correlation(
+            &mut self.acc,
+            &self.pair_sq,
+            &self.single_sq,
+            &self.cross,
+            same,
+            rows,
+            cols,
+        );
+        fft.inverse_transposed(&mut self.acc);
         let inv = 1.0 / (self.params.sigma * self.params.sigma * (n * ch) as f32);
-        for i in 0..n {
-            let d = (xx + zz - 2.0 * self.acc[i].re).max(0.0);
-            self.spec_b[i] = Complex32::new((-d * inv).exp(), 0.0);
-        }
-        fft.forward(&mut self.spec_b);
+        gaussian_kernel(&mut self.spec_b, &self.acc, xx + zz, inv);
+        fft.forward_transposed(&mut self.spec_b);
     }
 
     /// Trains on the compressed features in `self.xc` and blends the model.
@@ -364,13 +327,14 @@ impl Kcf {
         } else {
             self.params.interp_factor
         };
-        for i in 0..self.yf.len() {
-            let kf = self.spec_b[i];
-            let num = self.yf[i] * kf;
-            let den = kf * (kf + lambda);
-            self.num[i] = self.num[i] * (1.0 - eta) + num * eta;
-            self.den[i] = self.den[i] * (1.0 - eta) + den * eta;
-        }
+        blend_model(
+            &mut self.num,
+            &mut self.den,
+            &self.yf,
+            &self.spec_b,
+            lambda,
+            eta,
+        );
     }
 
     /// Extracts the window at the current roi, blends the templates, refreshes the PCA and
@@ -383,12 +347,8 @@ impl Kcf {
         } else {
             self.params.interp_factor
         };
-        for (z, x) in self.z_gray.iter_mut().zip(&gray) {
-            *z = (1.0 - eta) * *z + eta * x;
-        }
-        for (z, x) in self.z_cn.iter_mut().zip(&cn) {
-            *z = (1.0 - eta) * *z + eta * x;
-        }
+        blend(&mut self.z_gray, &gray, eta);
+        blend(&mut self.z_cn, &cn, eta);
         self.update_projection(first);
         let mut xc = std::mem::take(&mut self.xc);
         self.compress(&gray, &cn, &mut xc);
@@ -441,7 +401,7 @@ impl Tracker for Kcf {
                 Complex32::new((k * ((y - r2).powi(2) + (x - c2).powi(2))).exp(), 0.0)
             })
             .collect();
-        fft.forward(&mut self.yf);
+        fft.forward_transposed(&mut self.yf);
         self.fft = Some(fft);
         let ch = self.channels();
         let zero = Complex32::default();
@@ -454,12 +414,10 @@ impl Tracker for Kcf {
         self.spec_a = vec![zero; n];
         self.spec_b = vec![zero; n];
         self.acc = vec![zero; n];
-        self.mirror = (0..n)
-            .map(|k| {
-                let (ky, kx) = (k / size.0, k % size.0);
-                (((size.1 - ky) % size.1) * size.0 + (size.0 - kx) % size.0) as u32
-            })
-            .collect();
+        self.pair_sq = vec![0.0; n];
+        self.single_sq = vec![0.0; n];
+        self.cross = vec![0.0; n];
+        self.idx = vec![0; n];
         self.num = vec![zero; n];
         self.den = vec![zero; n];
         self.learn(frame, true);
@@ -481,17 +439,9 @@ impl Tracker for Kcf {
         self.xc = xc;
         self.zc = zc;
         // Response = F^-1(alpha-hat * k-hat^{zx}).
-        for i in 0..self.spec_b.len() {
-            let den = self.den[i];
-            let alpha = if den.norm_sqr() > 0.0 {
-                self.num[i] / den
-            } else {
-                Complex32::default()
-            };
-            self.acc[i] = alpha * self.spec_b[i];
-        }
+        response_spectrum(&mut self.acc, &self.num, &self.den, &self.spec_b);
         let fft = self.fft.as_mut()?;
-        fft.inverse(&mut self.acc);
+        fft.inverse_transposed(&mut self.acc);
         let (mut best, mut arg) = (f32::NEG_INFINITY, 0);
         for (i, v) in self.acc.iter().enumerate() {
             if v.re > best {
@@ -624,35 +574,256 @@ fn jacobi_eigen(mut a: [f64; 100]) -> ([f64; 10], [f64; 100]) {
     (std::array::from_fn(|i| a[i * N + i]), v)
 }
 
-/// Sum of a slice with eight accumulators (vectorises), in f64.
-fn sum8(a: &[f32]) -> f64 {
-    let mut acc = [0f32; 8];
-    let chunks = a.chunks_exact(8);
-    let rest: f32 = chunks.remainder().iter().sum();
-    for c in chunks {
-        for k in 0..8 {
-            acc[k] += c[k];
+simd::dispatched! {
+    /// Sum of a slice with sixteen accumulators (vectorises), in f64.
+    fn sum8(a: &[f32]) -> f64 {
+        let mut acc = [0f32; 16];
+        let chunks = a.chunks_exact(16);
+        let rest: f32 = chunks.remainder().iter().sum();
+        for c in chunks {
+            for k in 0..16 {
+                acc[k] += c[k];
+            }
         }
+        acc.iter().map(|&v| v as f64).sum::<f64>() + rest as f64
     }
-    acc.iter().map(|&v| v as f64).sum::<f64>() + rest as f64
 }
 
-/// Dot product with eight accumulators (vectorises).
-fn dot8(a: &[f32], b: &[f32]) -> f64 {
-    let mut acc = [0f32; 8];
-    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
-    let rest: f32 = ca
-        .remainder()
-        .iter()
-        .zip(cb.remainder())
-        .map(|(x, y)| x * y)
-        .sum();
-    for (x, y) in ca.zip(cb) {
-        for k in 0..8 {
-            acc[k] += x[k] * y[k];
+simd::dispatched! {
+    /// Dot product with sixteen accumulators (vectorises), in f64.
+    fn dot8(a: &[f32], b: &[f32]) -> f64 {
+        let mut acc = [0f32; 16];
+        let (ca, cb) = (a.chunks_exact(16), b.chunks_exact(16));
+        let rest: f32 = ca
+            .remainder()
+            .iter()
+            .zip(cb.remainder())
+            .map(|(x, y)| x * y)
+            .sum();
+        for (x, y) in ca.zip(cb) {
+            for k in 0..16 {
+                acc[k] += x[k] * y[k];
+            }
+        }
+        acc.iter().map(|&v| v as f64).sum::<f64>() + rest as f64
+    }
+}
+
+simd::dispatched! {
+    /// Grey and colour-names features of the `w`-wide window with corner `(x0, y0)` (border
+    /// replication outside the image), times the cosine window `hann`: the grey level as
+    /// OpenCV's BT.601 conversion, `/ 255 - 0.5`; the colour names channel-major.
+    #[allow(clippy::too_many_arguments)]
+    fn extract_features(
+        img: ImageView<'_>,
+        x0: isize,
+        y0: isize,
+        w: usize,
+        hann: &[f32],
+        idx: &mut [u32],
+        gray: &mut [f32],
+        cn: &mut [f32],
+    ) -> () {
+        let (_, scale) = color_names::packed();
+        let pairs = color_names::paired();
+        let n = hann.len();
+        let (iw, ih) = (img.width as isize, img.height as isize);
+        for (y, (grow, irow)) in gray.chunks_exact_mut(w).zip(idx.chunks_exact_mut(w)).enumerate() {
+            let sy = (y0 + y as isize).clamp(0, ih - 1) as usize;
+            let src = &img.rgb[sy * img.width * 3..(sy + 1) * img.width * 3];
+            let win = &hann[y * w..(y + 1) * w];
+            let pixel = |p: &[u8], win: f32, g: &mut f32, i: &mut u32| {
+                let p = [p[0], p[1], p[2]];
+                let grey = (0.299 * p[0] as f32 + 0.587 * p[1] as f32 + 0.114 * p[2] as f32)
+                    * (1.0 / 255.0)
+                    - 0.5;
+                *g = grey * win;
+                *i = (color_names::index(p) * color_names::DIMS / 2) as u32;
+            };
+            // Columns inside the image in one contiguous run (vectorises); the clamped
+            // borders one by one.
+            let xa = (-x0).clamp(0, w as isize) as usize;
+            let xb = (iw - x0).clamp(xa as isize, w as isize) as usize;
+            for x in (0..xa).chain(xb..w) {
+                let sx = (x0 + x as isize).clamp(0, iw - 1) as usize;
+                pixel(&src[sx * 3..sx * 3 + 3], win[x], &mut grow[x], &mut irow[x]);
+            }
+            if xb > xa {
+                let s0 = (x0 + xa as isize) as usize * 3;
+                let run = src[s0..s0 + (xb - xa) * 3].chunks_exact(3);
+                let outs = grow[xa..xb].iter_mut().zip(irow[xa..xb].iter_mut());
+                for ((p, (g, i)), &h) in run.zip(outs).zip(&win[xa..xb]) {
+                    pixel(p, h, g, i);
+                }
+            }
+        }
+        for j in 0..color_names::DIMS / 2 {
+            let pair = &mut cn[2 * j * n..(2 * j + 2) * n];
+            let (lo, hi) = pair.split_at_mut(n);
+            for (((l, h), &i), &win) in lo.iter_mut().zip(hi.iter_mut()).zip(idx.iter()).zip(hann) {
+                let v = pairs[(i as usize + j).min(color_names::PAIRED_LEN - 1)];
+                *l = ((v as u16 as i16) as f32 * scale) * win;
+                *h = (((v >> 16) as u16 as i16) as f32 * scale) * win;
+            }
         }
     }
-    acc.iter().map(|&v| v as f64).sum::<f64>() + rest as f64
+}
+
+simd::dispatched! {
+    /// `out = [gray, proj^T cn]`: the grey plane, then the colour names (ten planes)
+    /// projected on the `k` columns of `proj` (`10 x k`, row-major).
+    fn project(gray: &[f32], cn: &[f32], proj: &[f32], k: usize, out: &mut [f32]) -> () {
+        let n = gray.len();
+        out[..n].copy_from_slice(gray);
+        for j in 0..k {
+            let plane = &mut out[(1 + j) * n..(2 + j) * n];
+            plane.iter_mut().for_each(|o| *o = 0.0);
+            for d in 0..10 {
+                let p = proj[d * k + j];
+                for (o, x) in plane.iter_mut().zip(&cn[d * n..(d + 1) * n]) {
+                    *o += p * x;
+                }
+            }
+        }
+    }
+}
+
+simd::dispatched! {
+    /// `z = (1 - eta) z + eta x`.
+    fn blend(z: &mut [f32], x: &[f32], eta: f32) -> () {
+        for (z, x) in z.iter_mut().zip(x) {
+            *z = (1.0 - eta) * *z + eta * x;
+        }
+    }
+}
+
+simd::dispatched! {
+    /// `out = a + i b` (`b` absent: 0).
+    fn pack(out: &mut [Complex32], a: &[f32], b: Option<&[f32]>) -> () {
+        match b {
+            Some(b) => {
+                for ((o, &a), &b) in out.iter_mut().zip(a).zip(b) {
+                    *o = Complex32::new(a, b);
+                }
+            }
+            None => {
+                for (o, &a) in out.iter_mut().zip(a) {
+                    *o = Complex32::new(a, 0.0);
+                }
+            }
+        }
+    }
+}
+
+simd::dispatched! {
+    /// `acc += |spec|^2`.
+    fn add_norm_sq(acc: &mut [f32], spec: &[Complex32]) -> () {
+        for (a, s) in acc.iter_mut().zip(spec) {
+            *a += s.re * s.re + s.im * s.im;
+        }
+    }
+}
+
+/// Calls `f(k, m)` for each frequency `k` of a transposed `rows x cols` spectrum and the
+/// index `m` of `-k`, row by row (a row's mirror is another row, reversed after its first
+/// element).
+#[inline(always)]
+fn mirror_rows(rows: usize, cols: usize, mut f: impl FnMut(&[usize; 2], usize, usize)) {
+    for kx in 0..cols {
+        let (row, mrow) = (kx * rows, ((cols - kx) % cols) * rows);
+        f(&[row, mrow], 0, 0);
+        for ky in 1..rows {
+            f(&[row, mrow], ky, rows - ky);
+        }
+    }
+}
+
+simd::dispatched! {
+    /// `cross[k] += Im(S[-k] S[k]) / 2` on a transposed `rows x cols` spectrum.
+    fn add_mirror_products(cross: &mut [f32], spec: &[Complex32], rows: usize, cols: usize) -> () {
+        mirror_rows(rows, cols, |r, ky, my| {
+            let (s, m) = (spec[r[0] + ky], spec[r[1] + my]);
+            cross[r[0] + ky] += 0.5 * (s.re * m.im + s.im * m.re);
+        });
+    }
+}
+
+simd::dispatched! {
+    /// The correlation spectrum from the accumulators of `kernel_correlation`:
+    /// auto (`same`): `(P[k] + P[-k]) / 2 + Q[k]`; cross: `C[k] - i (P[k] - P[-k]) / 4`.
+    #[allow(clippy::too_many_arguments)]
+    fn finish_correlation(
+        acc: &mut [Complex32],
+        pair_sq: &[f32],
+        single_sq: &[f32],
+        cross: &[f32],
+        same: bool,
+        rows: usize,
+        cols: usize,
+    ) -> () {
+        if same {
+            mirror_rows(rows, cols, |r, ky, my| {
+                let k = r[0] + ky;
+                let re = 0.5 * (pair_sq[k] + pair_sq[r[1] + my]) + single_sq[k];
+                acc[k] = Complex32::new(re, 0.0);
+            });
+        } else {
+            mirror_rows(rows, cols, |r, ky, my| {
+                let k = r[0] + ky;
+                let im = -0.25 * (pair_sq[k] - pair_sq[r[1] + my]);
+                acc[k] = Complex32::new(cross[k], im);
+            });
+        }
+    }
+}
+
+simd::dispatched! {
+    /// `out = exp(-max(0, norms - 2 Re(corr)) inv)` as a complex signal (Eq. 31).
+    fn gaussian_kernel(out: &mut [Complex32], corr: &[Complex32], norms: f32, inv: f32) -> () {
+        for (o, c) in out.iter_mut().zip(corr) {
+            let d = (norms - 2.0 * c.re).max(0.0);
+            *o = Complex32::new(exp_neg(d * inv), 0.0);
+        }
+    }
+}
+
+simd::dispatched! {
+    /// The model's interpolation: `num = (1 - eta) num + eta y k`,
+    /// `den = (1 - eta) den + eta k (k + lambda)` (OpenCV's split coefficients).
+    fn blend_model(
+        num: &mut [Complex32],
+        den: &mut [Complex32],
+        yf: &[Complex32],
+        kf: &[Complex32],
+        lambda: f32,
+        eta: f32,
+    ) -> () {
+        for (((n, d), &y), &k) in num.iter_mut().zip(den.iter_mut()).zip(yf).zip(kf) {
+            *n = *n * (1.0 - eta) + y * k * eta;
+            *d = *d * (1.0 - eta) + k * (k + lambda) * eta;
+        }
+    }
+}
+
+simd::dispatched! {
+    /// `out = (num / den) k` (0 where `den` is 0): the detection response's spectrum.
+    fn response_spectrum(
+        out: &mut [Complex32],
+        num: &[Complex32],
+        den: &[Complex32],
+        kf: &[Complex32],
+    ) -> () {
+        for (((o, n), d), k) in out.iter_mut().zip(num).zip(den).zip(kf) {
+            let dd = d.re * d.re + d.im * d.im;
+            let inv = if dd > 0.0 { 1.0 / dd } else { 0.0 };
+            // n conj(d) / |d|^2
+            let a = Complex32::new(
+                (n.re * d.re + n.im * d.im) * inv,
+                (n.im * d.re - n.re * d.im) * inv,
+            );
+            *o = a * k;
+        }
+    }
 }
 
 #[cfg(test)]

@@ -14,6 +14,7 @@
 //! consumer is the benchmark's comparison; the [`Tracker`] trait and both trackers depend
 //! on nothing of the simulator, so they can move out unchanged if another user appears.
 
+mod approx;
 pub mod color_names;
 pub mod fft2;
 pub mod kcf;
