@@ -48,7 +48,9 @@ pub fn paired() -> &'static [u32; PAIRED_LEN] {
             .chunks_exact(2)
             .map(|w| (w[0] as u16 as u32) | ((w[1] as u16 as u32) << 16))
             .collect();
-        v.into_boxed_slice().try_into().expect("BINS * DIMS / 2 entries")
+        v.into_boxed_slice()
+            .try_into()
+            .expect("BINS * DIMS / 2 entries")
     })
 }
 

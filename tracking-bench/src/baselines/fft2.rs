@@ -85,41 +85,63 @@ impl Fft2 {
     /// [`Fft2::forward`]; for callers that only multiply spectra element-wise and go back
     /// with [`Fft2::inverse_transposed`].
     pub fn forward_transposed(&mut self, data: &mut [Complex32]) {
+        let mut t = std::mem::take(&mut self.transposed);
+        self.forward_transposed_into(data, &mut t);
+        data.copy_from_slice(&t);
+        self.transposed = t;
+    }
+
+    /// [`Fft2::forward_transposed`] from `input` (overwritten: it is the first pass's
+    /// buffer) into `out`, without the final copy.
+    pub fn forward_transposed_into(&mut self, input: &mut [Complex32], out: &mut [Complex32]) {
         let (r, c) = (self.rows, self.cols);
-        debug_assert_eq!(data.len(), r * c);
-        self.row_fwd.process_with_scratch(data, &mut self.scratch);
-        transpose(data, &mut self.transposed, r, c);
-        self.col_fwd
-            .process_with_scratch(&mut self.transposed, &mut self.scratch);
-        data.copy_from_slice(&self.transposed);
+        assert!(
+            input.len() == r * c && out.len() == r * c,
+            "Fft2: buffer sizes"
+        );
+        self.row_fwd.process_with_scratch(input, &mut self.scratch);
+        transpose(input, out, r, c);
+        self.col_fwd.process_with_scratch(out, &mut self.scratch);
     }
 
     /// Inverse of [`Fft2::forward_transposed`]: a transposed spectrum in, the `rows x
     /// cols` signal out, scaled by `1 / (rows * cols)`.
     pub fn inverse_transposed(&mut self, data: &mut [Complex32]) {
-        let (r, c) = (self.rows, self.cols);
-        debug_assert_eq!(data.len(), r * c);
-        self.col_inv.process_with_scratch(data, &mut self.scratch);
-        transpose(data, &mut self.transposed, c, r);
-        self.row_inv
-            .process_with_scratch(&mut self.transposed, &mut self.scratch);
-        let s = 1.0 / (r * c) as f32;
-        for (o, v) in data.iter_mut().zip(&self.transposed) {
+        let mut t = std::mem::take(&mut self.transposed);
+        self.inverse_transposed_unscaled_into(data, &mut t);
+        let s = 1.0 / (self.rows * self.cols) as f32;
+        for (o, v) in data.iter_mut().zip(&t) {
             *o = v * s;
         }
+        self.transposed = t;
+    }
+
+    /// [`Fft2::inverse_transposed`] from `input` (overwritten) into `out`, without the
+    /// scaling: `out` is `rows * cols` times the signal.
+    pub fn inverse_transposed_unscaled_into(
+        &mut self,
+        input: &mut [Complex32],
+        out: &mut [Complex32],
+    ) {
+        let (r, c) = (self.rows, self.cols);
+        assert!(
+            input.len() == r * c && out.len() == r * c,
+            "Fft2: buffer sizes"
+        );
+        self.col_inv.process_with_scratch(input, &mut self.scratch);
+        transpose(input, out, c, r);
+        self.row_inv.process_with_scratch(out, &mut self.scratch);
     }
 }
 
-/// `dst (cols x rows) = src (rows x cols)` transposed, in 8 x 8 tiles.
+/// `dst (cols x rows) = src (rows x cols)` transposed: each row of `dst` gathers a column
+/// of `src` (both fit in L1 at the trackers' sizes; strided loads are cheaper than strided
+/// stores).
 fn transpose(src: &[Complex32], dst: &mut [Complex32], rows: usize, cols: usize) {
-    const T: usize = 8;
-    for y0 in (0..rows).step_by(T) {
-        for x0 in (0..cols).step_by(T) {
-            for y in y0..(y0 + T).min(rows) {
-                for x in x0..(x0 + T).min(cols) {
-                    dst[x * rows + y] = src[y * cols + x];
-                }
-            }
+    debug_assert_eq!(src.len(), rows * cols);
+    for (x, drow) in dst.chunks_exact_mut(rows).enumerate().take(cols) {
+        for (d, s) in drow.iter_mut().zip(src[x..].iter().step_by(cols)) {
+            *d = *s;
         }
     }
 }

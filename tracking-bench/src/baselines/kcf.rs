@@ -7,8 +7,8 @@
 use rustfft::num_complex::Complex32;
 use serde::{Deserialize, Serialize};
 
-use super::color_names;
 use super::approx::exp_neg;
+use super::color_names;
 use super::fft2::Fft2;
 use super::simd;
 use super::tracker::{ImageView, Rect, Tracker, TrackerError, check_box};
@@ -91,6 +91,7 @@ pub struct Kcf {
     spec_a: Vec<Complex32>,
     spec_b: Vec<Complex32>,
     acc: Vec<Complex32>,
+    work: Vec<Complex32>,
     // Spectral accumulators of the kernel correlation (see `kernel_correlation`).
     pair_sq: Vec<f32>,
     single_sq: Vec<f32>,
@@ -132,6 +133,7 @@ impl Kcf {
             spec_a: Vec::new(),
             spec_b: Vec::new(),
             acc: Vec::new(),
+            work: Vec::new(),
             pair_sq: Vec::new(),
             single_sq: Vec::new(),
             cross: Vec::new(),
@@ -291,13 +293,13 @@ impl Kcf {
                 Some(&z[c * n..(c + 1) * n])
             };
             pack(&mut self.spec_a, first, second);
-            fft.forward_transposed(&mut self.spec_a);
+            fft.forward_transposed_into(&mut self.spec_a, &mut self.work);
             match second {
-                Some(_) => add_norm_sq(&mut self.pair_sq, &self.spec_a),
-                None => add_norm_sq(&mut self.single_sq, &self.spec_a),
+                Some(_) => add_norm_sq(&mut self.pair_sq, &self.work),
+                None => add_norm_sq(&mut self.single_sq, &self.work),
             }
             if !same {
-                add_mirror_products(&mut self.cross, &self.spec_a, rows, cols);
+                add_mirror_products(&mut self.cross, &self.work, rows, cols);
             }
             c += if same && second.is_some() { 2 } else { 1 };
         }
@@ -310,10 +312,11 @@ impl Kcf {
             rows,
             cols,
         );
-        fft.inverse_transposed(&mut self.acc);
+        fft.inverse_transposed_unscaled_into(&mut self.acc, &mut self.work);
         let inv = 1.0 / (self.params.sigma * self.params.sigma * (n * ch) as f32);
-        gaussian_kernel(&mut self.spec_b, &self.acc, xx + zz, inv);
-        fft.forward_transposed(&mut self.spec_b);
+        let unscale = 1.0 / n as f32;
+        gaussian_kernel(&mut self.spec_a, &self.work, xx + zz, 2.0 * unscale, inv);
+        fft.forward_transposed_into(&mut self.spec_a, &mut self.spec_b);
     }
 
     /// Trains on the compressed features in `self.xc` and blends the model.
@@ -414,6 +417,7 @@ impl Tracker for Kcf {
         self.spec_a = vec![zero; n];
         self.spec_b = vec![zero; n];
         self.acc = vec![zero; n];
+        self.work = vec![zero; n];
         self.pair_sq = vec![0.0; n];
         self.single_sq = vec![0.0; n];
         self.cross = vec![0.0; n];
@@ -441,14 +445,16 @@ impl Tracker for Kcf {
         // Response = F^-1(alpha-hat * k-hat^{zx}).
         response_spectrum(&mut self.acc, &self.num, &self.den, &self.spec_b);
         let fft = self.fft.as_mut()?;
-        fft.inverse_transposed(&mut self.acc);
+        fft.inverse_transposed_unscaled_into(&mut self.acc, &mut self.work);
         let (mut best, mut arg) = (f32::NEG_INFINITY, 0);
-        for (i, v) in self.acc.iter().enumerate() {
+        for (i, v) in self.work.iter().enumerate() {
             if v.re > best {
                 best = v.re;
                 arg = i;
             }
         }
+        // The transform is unnormalised: scale the peak only.
+        best /= self.work.len() as f32;
         if !best.is_finite() || best < self.params.detect_thresh {
             return None;
         }
@@ -671,18 +677,35 @@ simd::dispatched! {
 
 simd::dispatched! {
     /// `out = [gray, proj^T cn]`: the grey plane, then the colour names (ten planes)
-    /// projected on the `k` columns of `proj` (`10 x k`, row-major).
+    /// projected on the `k` columns of `proj` (`10 x k`, row-major), two columns per sweep.
     fn project(gray: &[f32], cn: &[f32], proj: &[f32], k: usize, out: &mut [f32]) -> () {
         let n = gray.len();
-        out[..n].copy_from_slice(gray);
-        for j in 0..k {
-            let plane = &mut out[(1 + j) * n..(2 + j) * n];
-            plane.iter_mut().for_each(|o| *o = 0.0);
-            for d in 0..10 {
-                let p = proj[d * k + j];
-                for (o, x) in plane.iter_mut().zip(&cn[d * n..(d + 1) * n]) {
-                    *o += p * x;
+        let (head, planes) = out.split_at_mut(n);
+        head.copy_from_slice(gray);
+        let mut j = 0;
+        while j < k {
+            if j + 1 < k {
+                let (a, b) = planes[j * n..(j + 2) * n].split_at_mut(n);
+                a.iter_mut().for_each(|o| *o = 0.0);
+                b.iter_mut().for_each(|o| *o = 0.0);
+                for d in 0..10 {
+                    let (pa, pb) = (proj[d * k + j], proj[d * k + j + 1]);
+                    for ((oa, ob), x) in a.iter_mut().zip(b.iter_mut()).zip(&cn[d * n..(d + 1) * n]) {
+                        *oa += pa * x;
+                        *ob += pb * x;
+                    }
                 }
+                j += 2;
+            } else {
+                let a = &mut planes[j * n..(j + 1) * n];
+                a.iter_mut().for_each(|o| *o = 0.0);
+                for d in 0..10 {
+                    let pa = proj[d * k + j];
+                    for (oa, x) in a.iter_mut().zip(&cn[d * n..(d + 1) * n]) {
+                        *oa += pa * x;
+                    }
+                }
+                j += 1;
             }
         }
     }
@@ -724,26 +747,45 @@ simd::dispatched! {
     }
 }
 
-/// Calls `f(k, m)` for each frequency `k` of a transposed `rows x cols` spectrum and the
-/// index `m` of `-k`, row by row (a row's mirror is another row, reversed after its first
-/// element).
+/// Calls `f(out, here, mirror)` for each row of a transposed `rows x cols` spectrum: `out`
+/// and `here` the row (of an output and of an input), `mirror` the input's row of the
+/// negated frequencies, so that `here[ky]` pairs with `mirror[(rows - ky) % rows]` (the
+/// first element with itself, the rest reversed: `rev_tail` pairs them in order).
 #[inline(always)]
-fn mirror_rows(rows: usize, cols: usize, mut f: impl FnMut(&[usize; 2], usize, usize)) {
-    for kx in 0..cols {
-        let (row, mrow) = (kx * rows, ((cols - kx) % cols) * rows);
-        f(&[row, mrow], 0, 0);
-        for ky in 1..rows {
-            f(&[row, mrow], ky, rows - ky);
-        }
+fn mirror_rows<T, U>(
+    out: &mut [T],
+    input: &[U],
+    rows: usize,
+    cols: usize,
+    mut f: impl FnMut(&mut [T], &[U], &[U]),
+) {
+    for (kx, o) in out.chunks_exact_mut(rows).enumerate().take(cols) {
+        let mx = (cols - kx) % cols;
+        f(
+            o,
+            &input[kx * rows..(kx + 1) * rows],
+            &input[mx * rows..(mx + 1) * rows],
+        );
     }
+}
+
+/// Pairs of `(here[ky], mirror[-ky])` for `ky` in `0..rows`: the first, then the rest of
+/// `mirror` reversed.
+#[inline(always)]
+fn mirrored<'a, U>(here: &'a [U], mirror: &'a [U]) -> impl Iterator<Item = (&'a U, &'a U)> {
+    std::iter::once((&here[0], &mirror[0])).chain(here[1..].iter().zip(mirror[1..].iter().rev()))
 }
 
 simd::dispatched! {
     /// `cross[k] += Im(S[-k] S[k]) / 2` on a transposed `rows x cols` spectrum.
     fn add_mirror_products(cross: &mut [f32], spec: &[Complex32], rows: usize, cols: usize) -> () {
-        mirror_rows(rows, cols, |r, ky, my| {
-            let (s, m) = (spec[r[0] + ky], spec[r[1] + my]);
-            cross[r[0] + ky] += 0.5 * (s.re * m.im + s.im * m.re);
+        mirror_rows(cross, spec, rows, cols, |o, here, mirror| {
+            let (o0, rest) = o.split_first_mut().expect("rows > 0");
+            let (s, m) = (here[0], mirror[0]);
+            *o0 += 0.5 * (s.re * m.im + s.im * m.re);
+            for (o, (s, m)) in rest.iter_mut().zip(here[1..].iter().zip(mirror[1..].iter().rev())) {
+                *o += 0.5 * (s.re * m.im + s.im * m.re);
+            }
         });
     }
 }
@@ -761,27 +803,37 @@ simd::dispatched! {
         rows: usize,
         cols: usize,
     ) -> () {
-        if same {
-            mirror_rows(rows, cols, |r, ky, my| {
-                let k = r[0] + ky;
-                let re = 0.5 * (pair_sq[k] + pair_sq[r[1] + my]) + single_sq[k];
-                acc[k] = Complex32::new(re, 0.0);
-            });
-        } else {
-            mirror_rows(rows, cols, |r, ky, my| {
-                let k = r[0] + ky;
-                let im = -0.25 * (pair_sq[k] - pair_sq[r[1] + my]);
-                acc[k] = Complex32::new(cross[k], im);
-            });
-        }
+        let mut kx = 0;
+        mirror_rows(acc, pair_sq, rows, cols, |o, here, mirror| {
+            let base = kx * rows;
+            kx += 1;
+            if same {
+                let q = &single_sq[base..base + rows];
+                for ((o, (p, pm)), q) in o.iter_mut().zip(mirrored(here, mirror)).zip(q) {
+                    *o = Complex32::new(0.5 * (p + pm) + q, 0.0);
+                }
+            } else {
+                let c = &cross[base..base + rows];
+                for ((o, (p, pm)), c) in o.iter_mut().zip(mirrored(here, mirror)).zip(c) {
+                    *o = Complex32::new(*c, -0.25 * (p - pm));
+                }
+            }
+        });
     }
 }
 
 simd::dispatched! {
-    /// `out = exp(-max(0, norms - 2 Re(corr)) inv)` as a complex signal (Eq. 31).
-    fn gaussian_kernel(out: &mut [Complex32], corr: &[Complex32], norms: f32, inv: f32) -> () {
+    /// `out = exp(-max(0, norms - two_scale Re(corr)) inv)` as a complex signal (Eq. 31;
+    /// `two_scale` is 2 times the scale of the unnormalised inverse transform `corr`).
+    fn gaussian_kernel(
+        out: &mut [Complex32],
+        corr: &[Complex32],
+        norms: f32,
+        two_scale: f32,
+        inv: f32,
+    ) -> () {
         for (o, c) in out.iter_mut().zip(corr) {
-            let d = (norms - 2.0 * c.re).max(0.0);
+            let d = (norms - two_scale * c.re).max(0.0);
             *o = Complex32::new(exp_neg(d * inv), 0.0);
         }
     }
@@ -829,6 +881,64 @@ simd::dispatched! {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Eq. 31 computed directly in the image domain: circular cross-correlation
+    /// `c[d] = sum_c sum_m x_c[m] z_c[m + d]`, then the Gaussian.
+    fn direct_kernel(
+        x: &[f32],
+        z: &[f32],
+        rows: usize,
+        cols: usize,
+        ch: usize,
+        sigma: f32,
+    ) -> Vec<f64> {
+        let n = rows * cols;
+        let norm = |a: &[f32]| a.iter().map(|&v| v as f64 * v as f64).sum::<f64>();
+        let (xx, zz) = (norm(x), norm(z));
+        let mut out = vec![0.0; n];
+        for dy in 0..rows {
+            for dx in 0..cols {
+                let mut c = 0.0f64;
+                for k in 0..ch {
+                    for y in 0..rows {
+                        for xi in 0..cols {
+                            let zi = ((y + dy) % rows) * cols + (xi + dx) % cols;
+                            c += x[k * n + y * cols + xi] as f64 * z[k * n + zi] as f64;
+                        }
+                    }
+                }
+                let d = (xx + zz - 2.0 * c).max(0.0);
+                out[dy * cols + dx] = (-d / (sigma as f64 * sigma as f64 * (n * ch) as f64)).exp();
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn the_spectral_kernel_correlation_matches_the_direct_one() {
+        let rgb: Vec<u8> = (0..64 * 64 * 3).map(|i| ((i * 7919) % 251) as u8).collect();
+        let frame = ImageView::new(64, 64, &rgb).unwrap();
+        // A 5 x 7 box: a 10 x 14 window (rows 14, an even and a non-power-of-two size).
+        let mut kcf = Kcf::default();
+        kcf.init(frame, Rect::new(20.0, 20.0, 5.0, 7.0)).unwrap();
+        let (cols, rows) = kcf.size;
+        let (n, ch) = (cols * rows, kcf.channels());
+        let x: Vec<f32> = (0..n * ch).map(|i| (i as f32 * 0.37).sin() * 0.3).collect();
+        let z: Vec<f32> = (0..n * ch).map(|i| (i as f32 * 0.91).cos() * 0.3).collect();
+        for same in [false, true] {
+            let zz = if same { &x } else { &z };
+            kcf.kernel_correlation(&x, zz, same);
+            let mut k = kcf.spec_b.clone();
+            kcf.fft.as_mut().unwrap().inverse_transposed(&mut k);
+            let want = direct_kernel(&x, zz, rows, cols, ch, kcf.params.sigma);
+            for (i, (got, want)) in k.iter().zip(&want).enumerate() {
+                assert!(
+                    (got.re as f64 - want).abs() < 2e-5 && got.im.abs() < 2e-5,
+                    "same={same} i={i}: {got} vs {want}"
+                );
+            }
+        }
+    }
 
     #[test]
     fn jacobi_recovers_a_known_spectrum() {
