@@ -2,7 +2,9 @@
 //! and the three-stage controller in the closed loop.
 
 use tracking_bench::Scenario;
-use tracking_bench::baselines::sequence::{SyntheticConfig, person, run_tracker, score, synthetic};
+use tracking_bench::baselines::sequence::{
+    self, SyntheticConfig, person, run_tracker, score, synthetic,
+};
 use tracking_bench::baselines::*;
 
 /// The training scenario with one palette per episode: a passive tracker cannot follow
@@ -104,4 +106,36 @@ fn kcf_with_the_high_level_pid_follows_longer_than_hovering() {
         kcf_steps > 2 * hover_steps,
         "kcf {kcf_steps} vs hover {hover_steps}"
     );
+}
+
+/// The trackers' inner loops are compiled for AVX-512, AVX2 and the baseline target and
+/// chosen at run time; all three must give the same bits (nothing asks for fused
+/// multiply-adds and every reduction has a fixed order).
+#[test]
+fn trackers_give_the_same_boxes_on_every_instruction_set() {
+    let person_seq = person(&person_scenario(), 2, 60).unwrap();
+    let synthetic_seq = synthetic(&SyntheticConfig::default(), 1);
+    let run = |make: &dyn Fn() -> Box<dyn Tracker>, seq: &sequence::Sequence, base: bool| {
+        simd::set_base_only(base);
+        let mut t = make();
+        let (boxes, _) =
+            run_tracker(t.as_mut(), seq.width, seq.height, &seq.frames, seq.truth[0]).unwrap();
+        simd::set_base_only(false);
+        boxes
+    };
+    let kcf = || Box::new(Kcf::default()) as Box<dyn Tracker>;
+    let mil = || Box::new(Mil::default()) as Box<dyn Tracker>;
+    for (name, make, seq) in [
+        (
+            "kcf person",
+            &kcf as &dyn Fn() -> Box<dyn Tracker>,
+            &person_seq,
+        ),
+        ("kcf synthetic", &kcf, &synthetic_seq),
+        ("mil person", &mil, &person_seq),
+    ] {
+        let (auto, base) = (run(make, seq, false), run(make, seq, true));
+        assert_eq!(auto, base, "{name}");
+        assert!(auto.iter().filter(|b| b.is_some()).count() > 10, "{name}");
+    }
 }

@@ -8,6 +8,7 @@
 //! - [`kcf`]: [`Kcf`] (Henriques et al. 2015), OpenCV's defaults.
 //! - [`mil`]: [`Mil`] (Babenko et al. 2011), OpenCV's defaults.
 //! - [`sequence`]: synthetic and rendered sequences with ground truth, and the scores.
+//! - [`simd`]: run-time choice of the instruction set for the trackers' inner loops.
 //! - [`three_stage`]: the [`ThreeStageController`].
 //!
 //! They live in `tracking-bench` rather than a crate of their own because their only
@@ -20,7 +21,7 @@ pub mod fft2;
 pub mod kcf;
 pub mod mil;
 pub mod sequence;
-mod simd;
+pub mod simd;
 pub mod three_stage;
 pub mod tracker;
 

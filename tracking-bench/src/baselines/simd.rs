@@ -14,9 +14,25 @@ pub(crate) enum Level {
     Base,
 }
 
-/// The widest level available here (cached by the standard library's detection).
+thread_local! {
+    /// Set by [`set_base_only`]: this thread runs the baseline variants.
+    static BASE_ONLY: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Makes this thread run the baseline-target variants of every dispatched loop (as on a
+/// CPU without AVX2), to check that they give the same results; `false` restores the
+/// automatic choice.
+pub fn set_base_only(on: bool) {
+    BASE_ONLY.with(|b| b.set(on));
+}
+
+/// The widest level available here (cached by the standard library's detection), or
+/// the baseline where [`set_base_only`] asked for it.
 #[inline]
 pub(crate) fn level() -> Level {
+    if BASE_ONLY.with(|b| b.get()) {
+        return Level::Base;
+    }
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx512f") {
