@@ -70,3 +70,25 @@ fn a_short_run_writes_metrics_checkpoints_and_resumes() {
     assert!(TrainConfig::from_path(&cfg_path).is_err());
     std::fs::remove_dir_all(dir).ok();
 }
+
+/// The shipped configurations parse and validate; `paper.toml` keeps Table 1's values and
+/// the variants differ from it only where their comments say.
+#[test]
+fn the_shipped_configs_parse_and_differ_only_where_documented() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let load = |name: &str| {
+        TrainConfig::from_path(&PathBuf::from(format!("{root}/configs/{name}"))).unwrap()
+    };
+    let paper = load("paper.toml");
+    assert_eq!(paper.ppo.learning_rate, 5e-5);
+    assert_eq!(paper.ppo.num_steps, 2048);
+    assert_eq!(paper.ppo.minibatch_size, 640);
+    let chunked = load("paper-chunked.toml");
+    assert_eq!(chunked.ppo.chunk_len, 32);
+    assert_eq!(chunked.ppo.learning_rate, paper.ppo.learning_rate);
+    let fast_lr = load("paper-chunked-lr3e-4.toml");
+    assert_eq!(fast_lr.ppo.learning_rate, 3e-4);
+    let mut same = fast_lr.clone();
+    same.ppo.learning_rate = chunked.ppo.learning_rate;
+    assert_eq!(format!("{same:?}"), format!("{chunked:?}"));
+}
