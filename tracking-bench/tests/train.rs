@@ -88,7 +88,7 @@ fn the_shipped_configs_parse_and_differ_only_where_documented() {
     assert_eq!(chunked.ppo.learning_rate, paper.ppo.learning_rate);
     let fast_lr = load("paper-chunked-lr3e-4.toml");
     assert_eq!(fast_lr.ppo.learning_rate, 3e-4);
-    let mut same = fast_lr.clone();
+    let mut same = fast_lr;
     same.ppo.learning_rate = chunked.ppo.learning_rate;
     assert_eq!(format!("{same:?}"), format!("{chunked:?}"));
 }
