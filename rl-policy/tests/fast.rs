@@ -100,6 +100,16 @@ fn vals(t: &Tensor) -> Vec<f32> {
     t.flatten_all().unwrap().to_vec1().unwrap()
 }
 
+/// The fast engine's flat parameter variable.
+fn flat_params(f: &FastNet) -> Var {
+    f.named_vars()
+        .iter()
+        .find(|(k, _)| k == "params")
+        .unwrap()
+        .1
+        .clone()
+}
+
 /// `|a - b|_inf / max(|b|_inf, floor)`.
 fn rel(a: &[f32], b: &[f32], floor: f32) -> f32 {
     assert_eq!(a.len(), b.len());
@@ -257,13 +267,7 @@ fn finite_differences(mode: BnMode, part: &str) {
         cache_frames: false,
     });
     let x = obs(&cfg, 3, true, 5);
-    let params = f
-        .named_vars()
-        .iter()
-        .find(|(k, _)| k == "params")
-        .unwrap()
-        .1
-        .clone();
+    let params = flat_params(&f);
     let theta = vals(params.as_tensor());
     // The probe's value in f64 on the host, so that rounding of the sum does not swamp
     // the difference.
@@ -399,22 +403,9 @@ fn the_rollout_cache_gives_the_uncached_result_and_notices_new_weights() {
         "enc.conv3b.bias".into(),
         Tensor::from_vec(vec![w[0] + 0.5], 1, &Device::Cpu).unwrap(),
     );
-    let params = f
-        .named_vars()
-        .iter()
-        .find(|(k, _)| k == "params")
-        .unwrap()
-        .1
-        .clone();
+    let params = flat_params(&f);
     let g = FastNet::from_state(cfg, &st).unwrap();
-    let new_flat = g
-        .named_vars()
-        .iter()
-        .find(|(k, _)| k == "params")
-        .unwrap()
-        .1
-        .as_tensor()
-        .clone();
+    let new_flat = flat_params(&g).as_tensor().clone();
     params.set(&new_flat).unwrap();
     let after = vals(f.forward(&x, BnMode::Eval).unwrap().z.as_ref().unwrap());
     for (a, p) in after.iter().zip(&plain) {
@@ -474,14 +465,7 @@ fn updates_stay_finite(n: usize) {
         first.get_or_insert(loss);
         last = loss;
     }
-    let params = vals(
-        f.named_vars()
-            .iter()
-            .find(|(k, _)| k == "params")
-            .unwrap()
-            .1
-            .as_tensor(),
-    );
+    let params = vals(flat_params(&f).as_tensor());
     assert!(params.iter().all(|v| v.is_finite()));
     let (m, v) = f.running_stats();
     assert!(m.iter().chain(&v).all(|x| x.is_finite()));
@@ -544,14 +528,7 @@ fn the_same_seed_gives_the_same_updates_bit_for_bit() {
             let batch = BenchBatch::chunked(&cfg, 64, 16, 40 + i, &Device::Cpu).unwrap();
             bench_step(&f, &mut opt, &batch).unwrap();
         }
-        let p = vals(
-            f.named_vars()
-                .iter()
-                .find(|(k, _)| k == "params")
-                .unwrap()
-                .1
-                .as_tensor(),
-        );
+        let p = vals(flat_params(&f).as_tensor());
         (p, f.running_stats())
     };
     let (a, sa) = run();

@@ -99,7 +99,6 @@ pub struct Kcf {
     // Colour-names table offsets of the window's pixels.
     idx: Vec<u32>,
     small: Vec<u8>,
-    small_dims: (usize, usize),
 }
 
 impl Default for Kcf {
@@ -139,7 +138,6 @@ impl Kcf {
             cross: Vec::new(),
             idx: Vec::new(),
             small: Vec::new(),
-            small_dims: (0, 0),
         }
     }
 
@@ -165,7 +163,6 @@ impl Kcf {
                 }
             }
         }
-        self.small_dims = (w, h);
         ImageView {
             width: w,
             height: h,
@@ -281,9 +278,14 @@ impl Kcf {
         // |S|^2 are summed and symmetrised once at the end.
         // Cross-correlation: conj(A) B = Im(S[-k] S[k]) / 2 - i (|S[k]|^2 - |S[-k]|^2) / 4,
         // the first term per channel, the second (antisymmetric) once at the end.
-        self.pair_sq.iter_mut().for_each(|v| *v = 0.0);
-        self.single_sq.iter_mut().for_each(|v| *v = 0.0);
-        self.cross.iter_mut().for_each(|v| *v = 0.0);
+        // Auto-correlation reads `pair_sq` and `single_sq`, cross-correlation `pair_sq`
+        // and `cross`.
+        self.pair_sq.fill(0.0);
+        if same {
+            self.single_sq.fill(0.0);
+        } else {
+            self.cross.fill(0.0);
+        }
         let mut c = 0;
         while c < ch {
             let first = &x[c * n..(c + 1) * n];
@@ -747,21 +749,23 @@ simd::dispatched! {
     }
 }
 
-/// Calls `f(out, here, mirror)` for each row of a transposed `rows x cols` spectrum: `out`
-/// and `here` the row (of an output and of an input), `mirror` the input's row of the
-/// negated frequencies, so that `here[ky]` pairs with `mirror[(rows - ky) % rows]` (the
-/// first element with itself, the rest reversed: `rev_tail` pairs them in order).
+/// Calls `f(kx, out, here, mirror)` for each row `kx` of a transposed `rows x cols`
+/// spectrum: `out` and `here` the row (of an output and of an input), `mirror` the input's
+/// row of the negated frequencies, so that `here[ky]` pairs with `mirror[(rows - ky) %
+/// rows]` (the first element with itself, the rest reversed: [`mirrored`] pairs them in
+/// order).
 #[inline(always)]
 fn mirror_rows<T, U>(
     out: &mut [T],
     input: &[U],
     rows: usize,
     cols: usize,
-    mut f: impl FnMut(&mut [T], &[U], &[U]),
+    mut f: impl FnMut(usize, &mut [T], &[U], &[U]),
 ) {
     for (kx, o) in out.chunks_exact_mut(rows).enumerate().take(cols) {
         let mx = (cols - kx) % cols;
         f(
+            kx,
             o,
             &input[kx * rows..(kx + 1) * rows],
             &input[mx * rows..(mx + 1) * rows],
@@ -779,11 +783,8 @@ fn mirrored<'a, U>(here: &'a [U], mirror: &'a [U]) -> impl Iterator<Item = (&'a 
 simd::dispatched! {
     /// `cross[k] += Im(S[-k] S[k]) / 2` on a transposed `rows x cols` spectrum.
     fn add_mirror_products(cross: &mut [f32], spec: &[Complex32], rows: usize, cols: usize) -> () {
-        mirror_rows(cross, spec, rows, cols, |o, here, mirror| {
-            let (o0, rest) = o.split_first_mut().expect("rows > 0");
-            let (s, m) = (here[0], mirror[0]);
-            *o0 += 0.5 * (s.re * m.im + s.im * m.re);
-            for (o, (s, m)) in rest.iter_mut().zip(here[1..].iter().zip(mirror[1..].iter().rev())) {
+        mirror_rows(cross, spec, rows, cols, |_, o, here, mirror| {
+            for (o, (s, m)) in o.iter_mut().zip(mirrored(here, mirror)) {
                 *o += 0.5 * (s.re * m.im + s.im * m.re);
             }
         });
@@ -803,10 +804,8 @@ simd::dispatched! {
         rows: usize,
         cols: usize,
     ) -> () {
-        let mut kx = 0;
-        mirror_rows(acc, pair_sq, rows, cols, |o, here, mirror| {
+        mirror_rows(acc, pair_sq, rows, cols, |kx, o, here, mirror| {
             let base = kx * rows;
-            kx += 1;
             if same {
                 let q = &single_sq[base..base + rows];
                 for ((o, (p, pm)), q) in o.iter_mut().zip(mirrored(here, mirror)).zip(q) {

@@ -58,17 +58,7 @@ impl Default for MilParams {
     }
 }
 
-/// One rectangle of a Haar-like feature, relative to the patch corner.
-#[derive(Debug, Clone, Copy)]
-struct HaarRect {
-    x: usize,
-    y: usize,
-    w: usize,
-    h: usize,
-    weight: f32,
-}
-
-/// A rectangle ready to evaluate on the integral image: the offsets of its four corners
+/// A rectangle of a Haar-like feature, ready to evaluate on the integral image: the offsets of its four corners
 /// from the patch corner's index, and `weight / area`.
 #[derive(Debug, Clone, Copy)]
 struct RectTap {
@@ -558,19 +548,13 @@ impl Tracker for Mil {
                 let y = self.rng.random_range(0..bh - 2);
                 let w = self.rng.random_range(1..=(bw - x - 1).max(1));
                 let h = self.rng.random_range(1..=(bh - y - 1).max(1));
-                let r = HaarRect {
-                    x,
-                    y,
-                    w,
-                    h,
-                    weight: self.rng.random_range(-1.0..1.0),
-                };
+                let weight: f32 = self.rng.random_range(-1.0..1.0);
                 self.taps.push(RectTap {
-                    tl: r.y * iw + r.x,
-                    tr: r.y * iw + r.x + r.w,
-                    bl: (r.y + r.h) * iw + r.x,
-                    br: (r.y + r.h) * iw + r.x + r.w,
-                    scale: r.weight / (r.w * r.h) as f32,
+                    tl: y * iw + x,
+                    tr: y * iw + x + w,
+                    bl: (y + h) * iw + x,
+                    br: (y + h) * iw + x + w,
+                    scale: weight / (w * h) as f32,
                 });
             }
             self.starts.push(self.taps.len());
