@@ -55,6 +55,20 @@ pub struct PpoConfig {
     /// Batch-norm statistics during the update: `true` uses the minibatch's (PyTorch's
     /// `train()` mode, the default), `false` the running averages.
     pub bn_train_in_update: bool,
+    /// Which channels of the map W the motion-in-depth label (Eq. 19) is regressed onto.
+    /// The paper broadcasts the one-channel label onto every channel (`all`, the default);
+    /// since W is also the actor-critic's only input, that pins all 16 channels to the
+    /// label. `first` regresses channel 0 alone and leaves the others free (a deviation).
+    pub dep_channels: DepChannels,
+    /// Rewards are multiplied by this before GAE, so value targets (and the value loss)
+    /// shrink by it (1: the paper's rewards). Advantages are normalised per minibatch, so
+    /// the policy gradient does not depend on it; the value term's share of the clipped
+    /// gradient does.
+    pub reward_scale: f64,
+    /// Every this many iterations, the first minibatch's gradient is also taken of each
+    /// weighted loss term alone and their norms logged (`diag/term_grad_norms`); 0: never.
+    /// Diagnostics only: the update itself is unchanged.
+    pub grad_diagnostics_every: usize,
     /// Iterations between checkpoints (and the environment resets that make resumed runs
     /// exact; see the crate docs).
     pub checkpoint_every: usize,
@@ -88,11 +102,25 @@ impl Default for PpoConfig {
             dep_coef: 0.05,
             chunk_len: 1,
             bn_train_in_update: true,
+            dep_channels: DepChannels::All,
+            reward_scale: 1.0,
+            grad_diagnostics_every: 0,
             checkpoint_every: 10,
             total_iterations: 500,
             seed: 1,
         }
     }
+}
+
+/// Where the motion-in-depth label of Eq. 19 is regressed (see [`PpoConfig::dep_channels`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DepChannels {
+    /// The label broadcast onto every channel of W (the paper).
+    #[default]
+    All,
+    /// The label on channel 0 of W alone (this project's deviation).
+    First,
 }
 
 fn bad(field: &'static str, message: impl Into<String>) -> Error {
@@ -136,6 +164,7 @@ impl PpoConfig {
         pos("learning_rate", self.learning_rate)?;
         pos("adam_eps", self.adam_eps)?;
         pos("clip_coef", self.clip_coef)?;
+        pos("reward_scale", self.reward_scale)?;
         unit("gamma", self.gamma)?;
         unit("gae_lambda", self.gae_lambda)?;
         nonneg("vf_coef", self.vf_coef)?;

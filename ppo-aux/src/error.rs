@@ -32,6 +32,17 @@ pub enum Error {
     /// A checkpoint is missing, damaged or of another run.
     #[error("checkpoint: {0}")]
     Checkpoint(String),
+    /// `--resume` with a configuration that differs from the checkpoint's.
+    #[error(
+        "{path}: the run's configuration differs from the checkpoint's ({}); resume with the checkpoint's settings or start a new run",
+        fields.join("; ")
+    )]
+    ResumeConfig {
+        /// The checkpoint.
+        path: String,
+        /// Each differing setting, with both values.
+        fields: Vec<String>,
+    },
     /// The environment failed.
     #[error(transparent)]
     Env(#[from] EnvError),

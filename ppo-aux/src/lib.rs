@@ -27,7 +27,7 @@ pub mod trainer;
 pub mod vec_env;
 
 pub use buffer::RolloutBuffer;
-pub use config::PpoConfig;
+pub use config::{DepChannels, PpoConfig};
 pub use error::{Error, Result};
 pub use metrics::IterationMetrics;
 pub use optim::Adam;

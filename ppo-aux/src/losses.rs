@@ -56,6 +56,15 @@ pub fn motion_in_depth_loss(w: &Tensor, log_m: &Tensor) -> Result<Tensor> {
     Ok(w.broadcast_sub(&m)?.sqr()?.mean_all()?)
 }
 
+/// The channels of W that [`motion_in_depth_loss`] reads under `mode`: all of them, or
+/// channel 0 alone as `(B, 1, h, w)`.
+pub fn dep_channels(w: &Tensor, mode: crate::config::DepChannels) -> Result<Tensor> {
+    Ok(match mode {
+        crate::config::DepChannels::All => w.clone(),
+        crate::config::DepChannels::First => w.narrow(1, 0, 1)?,
+    })
+}
+
 /// CleanRL's approximate KL `mean((r - 1) - ln r)` and the old estimator `mean(-ln r)`,
 /// from the log-ratios.
 pub fn approx_kl(log_ratio: &[f32]) -> (f64, f64) {

@@ -72,9 +72,25 @@ pub struct IterationMetrics {
     /// Wall-clock seconds since the run started (including earlier runs it resumed).
     #[serde(rename = "time/wall_s")]
     pub wall_s: f64,
+    /// Mean standard deviation of the Gaussian head, `mean(exp(log_std))`, after the update.
+    #[serde(rename = "policy/sigma", default)]
+    pub sigma: f64,
+    /// Mean of `W^2` over the channels the motion-in-depth loss reads (mean over minibatches).
+    #[serde(rename = "diag/w_sq", default)]
+    pub w_sq: f64,
+    /// Mean of the squared motion-in-depth label `(log m)^2` (mean over minibatches).
+    #[serde(rename = "diag/label_sq", default)]
+    pub label_sq: f64,
+    /// Minibatches the update ran (fewer than planned when `target_kl` stopped it).
+    #[serde(rename = "diag/minibatches", default)]
+    pub minibatches: usize,
+    /// Gradient norm of each weighted loss term alone on the first minibatch (policy,
+    /// value, segmentation, motion in depth), when `grad_diagnostics_every` asks for it.
+    #[serde(rename = "diag/term_grad_norms", default)]
+    pub term_grad_norms: Option<[f64; 4]>,
 }
 
-const COLUMNS: [&str; 21] = [
+const COLUMNS: [&str; 30] = [
     "iteration",
     "global_step",
     "charts/episodic_return",
@@ -96,12 +112,26 @@ const COLUMNS: [&str; 21] = [
     "time/env_s",
     "time/update_s",
     "time/wall_s",
+    "policy/sigma",
+    "diag/w_sq",
+    "diag/label_sq",
+    "diag/minibatches",
+    "diag/grad_norm_policy",
+    "diag/grad_norm_value",
+    "diag/grad_norm_seg",
+    "diag/grad_norm_dep",
+    "diag/grad_share_value",
 ];
 
 impl IterationMetrics {
     /// One CSV row in [`COLUMNS`] order (empty cells for missing episode statistics).
     fn csv_row(&self) -> String {
         let o = |v: Option<f64>| v.map(|x| x.to_string()).unwrap_or_default();
+        let g = |i: usize| o(self.term_grad_norms.map(|n| n[i]));
+        let share = self.term_grad_norms.map(|n| {
+            let sq: f64 = n.iter().map(|x| x * x).sum();
+            if sq > 0.0 { n[1] * n[1] / sq } else { 0.0 }
+        });
         [
             self.iteration.to_string(),
             self.global_step.to_string(),
@@ -124,6 +154,15 @@ impl IterationMetrics {
             self.env_s.to_string(),
             self.update_s.to_string(),
             self.wall_s.to_string(),
+            self.sigma.to_string(),
+            self.w_sq.to_string(),
+            self.label_sq.to_string(),
+            self.minibatches.to_string(),
+            g(0),
+            g(1),
+            g(2),
+            g(3),
+            o(share),
         ]
         .join(",")
     }

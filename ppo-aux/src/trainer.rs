@@ -17,8 +17,8 @@ use crate::buffer::RolloutBuffer;
 use crate::config::PpoConfig;
 use crate::error::{Error, Result};
 use crate::losses::{
-    approx_kl, clip_fraction, clipped_surrogate, explained_variance, motion_in_depth_loss,
-    normalise, segmentation_loss, value_loss,
+    approx_kl, clip_fraction, clipped_surrogate, dep_channels, explained_variance,
+    motion_in_depth_loss, normalise, segmentation_loss, value_loss,
 };
 use crate::metrics::IterationMetrics;
 use crate::optim::{Adam, clip_grad_norm};
@@ -159,6 +159,36 @@ impl<P: Policy> PpoTrainer<P> {
         Ok(t)
     }
 
+    /// [`PpoTrainer::resume`] under a run's current configuration: `total_iterations` is
+    /// taken from `config` (a run may be extended or shortened); any other setting that
+    /// differs from the checkpoint's is refused with [`Error::ResumeConfig`] naming each
+    /// field, since applying it mid-run would make the result match neither configuration.
+    pub fn resume_with(policy: P, path: &Path, config: &PpoConfig) -> Result<Self> {
+        let mut t = Self::resume(policy, path)?;
+        let mut want = config.clone();
+        want.total_iterations = t.config.total_iterations;
+        let (a, b) = (
+            serde_json::to_value(&t.config).map_err(|e| Error::Config(e.to_string()))?,
+            serde_json::to_value(&want).map_err(|e| Error::Config(e.to_string()))?,
+        );
+        if a != b {
+            let fields: Vec<String> = match (a.as_object(), b.as_object()) {
+                (Some(a), Some(b)) => a
+                    .iter()
+                    .filter(|(k, v)| b.get(*k) != Some(*v))
+                    .map(|(k, v)| format!("{k}: checkpoint {v}, config {}", b[k]))
+                    .collect(),
+                _ => vec!["(unreadable)".into()],
+            };
+            return Err(Error::ResumeConfig {
+                path: path.display().to_string(),
+                fields,
+            });
+        }
+        t.config.total_iterations = config.total_iterations;
+        Ok(t)
+    }
+
     fn check_spec(&self, spec: &ObsSpec) -> Result<()> {
         let (f, c, h, w) = self.policy.input_shape();
         if (spec.frames, spec.channels, spec.height, spec.width) != (f, c, h, w)
@@ -242,7 +272,7 @@ impl<P: Policy> PpoTrainer<P> {
                         iteration: self.iteration,
                     });
                 }
-                buf.rewards[row + i] = r;
+                buf.rewards[row + i] = r * self.config.reward_scale as f32;
                 buf.terminated[row + i] = st.terminated[i];
                 let ended = st.terminated[i] || st.truncated[i];
                 buf.ended[row + i] = ended;
@@ -295,19 +325,22 @@ impl<P: Policy> PpoTrainer<P> {
     }
 
     /// K epochs over the buffer; returns the averaged loss figures.
+    ///
+    /// Rollouts act with batch norm in eval mode (running statistics). When the update
+    /// uses the minibatch's statistics (`bn_train_in_update`), the stored log-probabilities
+    /// were taken under other statistics, so before the first step they are recomputed in
+    /// the learner's mode on the first epoch's minibatches (running statistics restored
+    /// afterwards): the first minibatch's ratio is then exactly 1 under either option.
     fn update(&mut self) -> Result<IterationMetrics> {
         let cfg = self.config.clone();
-        let buf = self.buffer.as_ref().expect("collect before update");
+        let buf = self.buffer.take().expect("collect before update");
+        let result = self.update_on(&buf, &cfg);
+        self.buffer = Some(buf);
+        result
+    }
+
+    fn update_on(&mut self, buf: &RolloutBuffer, cfg: &PpoConfig) -> Result<IterationMetrics> {
         let (n, t_len) = (buf.num_envs, buf.num_steps);
-        let spec = buf.spec;
-        let shape = self.policy.input_shape();
-        let (ol, ml, dl, ad) = (
-            spec.obs_len(),
-            spec.mask_len(),
-            spec.depth_label_len(),
-            spec.action_dim,
-        );
-        let dev: Device = self.policy.device().clone();
         let chunk = cfg.chunk_len;
         let mut chunks: Vec<(usize, usize)> = (0..n)
             .flat_map(|i| (0..t_len).step_by(chunk).map(move |t| (i, t)))
@@ -318,80 +351,75 @@ impl<P: Policy> PpoTrainer<P> {
         } else {
             BnMode::Eval
         };
+        let rows_of = |mb: &[(usize, usize)]| -> Vec<usize> {
+            mb.iter()
+                .flat_map(|&(i, t0)| (t0..t0 + chunk).map(move |t| t * n + i))
+                .collect()
+        };
+        // Every epoch's shuffle is drawn up front (same RNG stream as drawing them lazily).
+        let mut orders = Vec::with_capacity(cfg.update_epochs);
+        for _ in 0..cfg.update_epochs {
+            chunks.shuffle(&mut self.rng);
+            orders.push(chunks.clone());
+        }
+        let mut old_lp_all = buf.log_probs.clone();
+        if bn == BnMode::Train {
+            let saved = self.policy.state_tensors();
+            for mb in orders[0].chunks(per_mb) {
+                let rows = rows_of(mb);
+                let batch = Minibatch::gather(buf, &rows, &self.policy, false)?;
+                let ev = self.policy.evaluate(&batch.obs, &batch.actions, bn)?;
+                let lp: Vec<f32> = ev.log_prob.to_vec1()?;
+                for (k, &r) in rows.iter().enumerate() {
+                    old_lp_all[r] = lp[k];
+                }
+            }
+            let saved: std::collections::HashMap<String, Tensor> = saved.into_iter().collect();
+            self.policy.load_state(&saved)?;
+        }
+        let diag_now = cfg.grad_diagnostics_every > 0
+            && self.iteration.is_multiple_of(cfg.grad_diagnostics_every);
         let mut m = IterationMetrics::default();
         let mut count = 0usize;
-        let mut obs_f = Vec::new();
-        'epochs: for _ in 0..cfg.update_epochs {
-            chunks.shuffle(&mut self.rng);
-            for mb in chunks.chunks(per_mb) {
-                let rows: Vec<usize> = mb
-                    .iter()
-                    .flat_map(|&(i, t0)| (t0..t0 + chunk).map(move |t| t * n + i))
-                    .collect();
-                let b = rows.len();
-                obs_f.resize(b * ol, 0.0);
-                let mut masks = Vec::with_capacity(b * ml);
-                let mut mid = Vec::with_capacity(b * dl);
-                let mut acts = Vec::with_capacity(b * ad);
-                let (mut old_lp, mut old_v, mut adv, mut ret) = (
-                    Vec::with_capacity(b),
-                    Vec::with_capacity(b),
-                    Vec::with_capacity(b),
-                    Vec::with_capacity(b),
-                );
-                for (k, &r) in rows.iter().enumerate() {
-                    write_obs_f32(
-                        &mut obs_f[k * ol..(k + 1) * ol],
-                        &buf.obs[r * ol..(r + 1) * ol],
-                        shape,
-                    );
-                    masks.extend(buf.masks[r * ml..(r + 1) * ml].iter().map(|&x| x as f32));
-                    mid.extend_from_slice(&buf.log_mid[r * dl..(r + 1) * dl]);
-                    acts.extend_from_slice(&buf.actions[r * ad..(r + 1) * ad]);
-                    old_lp.push(buf.log_probs[r]);
-                    old_v.push(buf.values[r]);
-                    adv.push(buf.advantages[r]);
-                    ret.push(buf.returns[r]);
-                }
+        'epochs: for order in &orders {
+            for mb in order.chunks(per_mb) {
+                let rows = rows_of(mb);
+                let mut batch = Minibatch::gather(buf, &rows, &self.policy, true)?;
+                batch.old_lp = rows.iter().map(|&r| old_lp_all[r]).collect();
                 if cfg.norm_adv {
-                    adv = normalise(&adv);
+                    batch.adv = normalise(&batch.adv);
                 }
-                let (f, c, h, w) = shape;
-                let obs = Tensor::from_slice(&obs_f, (b, f, c, h, w), &dev)?;
-                let actions = Tensor::from_vec(acts, (b, ad), &dev)?;
-                let old_lp_t = Tensor::from_slice(&old_lp, b, &dev)?;
-                let ev = self.policy.evaluate(&obs, &actions, bn)?;
+                let b = rows.len();
+                let dev: Device = self.policy.device().clone();
+                let old_lp_t = Tensor::from_slice(&batch.old_lp, b, &dev)?;
+                if diag_now && count == 0 {
+                    // The fast engine's backward consumes its forward pass: one forward per
+                    // term, the state (batch-norm statistics included) restored afterwards.
+                    let saved: std::collections::HashMap<String, Tensor> =
+                        self.policy.state_tensors().into_iter().collect();
+                    let mut norms = [0.0; 4];
+                    for (k, slot) in norms.iter_mut().enumerate() {
+                        let ev = self.policy.evaluate(&batch.obs, &batch.actions, bn)?;
+                        let terms = LossTerms::new(&ev, &batch, &old_lp_t, cfg)?;
+                        let t = [Some(&terms.pg), Some(&terms.vf), terms.seg.as_ref(), terms.dep.as_ref()][k];
+                        if let Some(t) = t {
+                            *slot = crate::optim::grad_norm(&t.backward()?, self.policy.named_vars())?;
+                        }
+                    }
+                    self.policy.load_state(&saved)?;
+                    m.term_grad_norms = Some(norms);
+                }
+                let ev = self.policy.evaluate(&batch.obs, &batch.actions, bn)?;
                 let log_ratio: Vec<f32> = (&ev.log_prob - &old_lp_t)?.to_vec1()?;
-                let pg = clipped_surrogate(
-                    &ev.log_prob,
-                    &old_lp_t,
-                    &Tensor::from_vec(adv, b, &dev)?,
-                    cfg.clip_coef,
-                )?;
-                let vl = value_loss(
-                    &ev.value,
-                    &Tensor::from_vec(old_v, b, &dev)?,
-                    &Tensor::from_vec(ret, b, &dev)?,
-                    cfg.clip_vloss.then_some(cfg.clip_coef),
-                )?;
-                let ent = ev.entropy.mean_all()?;
-                let mut total = ((&pg + (&vl * cfg.vf_coef)?)? - (&ent * cfg.ent_coef)?)?;
-                let mut seg_v = 0.0;
-                if let (true, Some(z)) = (cfg.aux_seg, ev.output.z.as_ref()) {
-                    let masks =
-                        Tensor::from_vec(masks, (b, spec.frames, spec.height, spec.width), &dev)?;
-                    let seg = segmentation_loss(z, &masks)?;
-                    seg_v = seg.to_scalar::<f32>()? as f64;
-                    total = (total + (seg * cfg.seg_coef)?)?;
+                let terms = LossTerms::new(&ev, &batch, &old_lp_t, cfg)?;
+                let mut total = (&terms.pg + &terms.vf)?;
+                for t in [&terms.seg, &terms.dep].into_iter().flatten() {
+                    total = (total + t)?;
                 }
-                let mut dep_v = 0.0;
-                if let (true, Some(wmap)) = (cfg.aux_dep, ev.output.w.as_ref()) {
-                    let (lh, lw) = spec.depth_label;
-                    let dep =
-                        motion_in_depth_loss(wmap, &Tensor::from_vec(mid, (b, lh, lw), &dev)?)?;
-                    dep_v = dep.to_scalar::<f32>()? as f64;
-                    total = (total + (dep * cfg.dep_coef)?)?;
-                }
+                m.w_sq += terms.w_sq;
+                m.label_sq += terms.label_sq;
+                let (pg, vl, ent, seg_v, dep_v) =
+                    (terms.pg_loss, terms.value_loss, terms.entropy, terms.seg_v, terms.dep_v);
                 let total_v = total.to_scalar::<f32>()?;
                 if !total_v.is_finite() {
                     return Err(Error::NonFinite {
@@ -412,9 +440,9 @@ impl<P: Policy> PpoTrainer<P> {
                 }
                 self.opt.step(&grads)?;
                 let (kl, old_kl) = approx_kl(&log_ratio);
-                m.policy_loss += pg.to_scalar::<f32>()? as f64;
-                m.value_loss += vl.to_scalar::<f32>()? as f64;
-                m.entropy += ent.to_scalar::<f32>()? as f64;
+                m.policy_loss += pg;
+                m.value_loss += vl;
+                m.entropy += ent;
                 m.seg_loss += seg_v;
                 m.dep_loss += dep_v;
                 m.clipfrac += clip_fraction(&log_ratio, cfg.clip_coef);
@@ -436,11 +464,195 @@ impl<P: Policy> PpoTrainer<P> {
             &mut m.dep_loss,
             &mut m.clipfrac,
             &mut m.grad_norm,
+            &mut m.w_sq,
+            &mut m.label_sq,
         ] {
             *v /= k;
         }
+        m.minibatches = count;
+        let ls: Vec<f32> = self.policy.log_std().to_vec1()?;
+        m.sigma = ls.iter().map(|&l| (l as f64).exp()).sum::<f64>() / ls.len().max(1) as f64;
         m.explained_variance = explained_variance(&buf.values, &buf.returns);
         Ok(m)
+    }
+
+    /// The log-ratio `log pi_new(a|s) - log pi_old(a|s)` of the first minibatch of the
+    /// first epoch, before any step: what the update's first evaluation sees (0 when the
+    /// rollout and the learner agree). Collects a rollout first when none is held.
+    pub fn first_minibatch_log_ratio(&mut self, env: &mut dyn VecEnv) -> Result<Vec<f32>> {
+        self.check_spec(&env.spec())?;
+        if self.cur_obs.is_empty() {
+            self.reset_envs(env)?;
+        }
+        self.collect(env)?;
+        let cfg = PpoConfig {
+            update_epochs: 1,
+            learning_rate: 1e-30,
+            ..self.config.clone()
+        };
+        let buf = self.buffer.take().expect("collected");
+        // Recompute exactly as the update does, then evaluate the first minibatch.
+        let snapshot: std::collections::HashMap<String, Tensor> =
+            self.policy.state_tensors().into_iter().collect();
+        let rng = self.rng.clone();
+        let (n, t_len, chunk) = (buf.num_envs, buf.num_steps, cfg.chunk_len);
+        let mut chunks: Vec<(usize, usize)> = (0..n)
+            .flat_map(|i| (0..t_len).step_by(chunk).map(move |t| (i, t)))
+            .collect();
+        chunks.shuffle(&mut self.rng);
+        self.rng = rng;
+        let per_mb = (cfg.minibatch_size / chunk).max(1);
+        let first: Vec<usize> = chunks[..per_mb.min(chunks.len())]
+            .iter()
+            .flat_map(|&(i, t0)| (t0..t0 + chunk).map(move |t| t * n + i))
+            .collect();
+        let bn = if cfg.bn_train_in_update {
+            BnMode::Train
+        } else {
+            BnMode::Eval
+        };
+        let batch = Minibatch::gather(&buf, &first, &self.policy, false)?;
+        let old: Vec<f32> = if bn == BnMode::Train {
+            let ev = self.policy.evaluate(&batch.obs, &batch.actions, bn)?;
+            self.policy.load_state(&snapshot)?;
+            ev.log_prob.to_vec1()?
+        } else {
+            first.iter().map(|&r| buf.log_probs[r]).collect()
+        };
+        let ev = self.policy.evaluate(&batch.obs, &batch.actions, bn)?;
+        self.policy.load_state(&snapshot)?;
+        let new: Vec<f32> = ev.log_prob.to_vec1()?;
+        self.buffer = Some(buf);
+        Ok(new.iter().zip(&old).map(|(a, b)| a - b).collect())
+    }
+}
+
+/// The weighted terms of L_Total (Eq. 20) on one minibatch, with their plain values.
+struct LossTerms {
+    /// Clipped surrogate minus the entropy bonus.
+    pg: Tensor,
+    /// `vf_coef` times the value loss.
+    vf: Tensor,
+    /// `seg_coef` times L_Seg, when on.
+    seg: Option<Tensor>,
+    /// `dep_coef` times L_Dep, when on.
+    dep: Option<Tensor>,
+    pg_loss: f64,
+    value_loss: f64,
+    entropy: f64,
+    seg_v: f64,
+    dep_v: f64,
+    w_sq: f64,
+    label_sq: f64,
+}
+
+impl LossTerms {
+    fn new(ev: &rl_policy::Evaluation, batch: &Minibatch, old_lp: &Tensor, cfg: &PpoConfig) -> Result<Self> {
+        let dev = ev.log_prob.device();
+        let b = batch.adv.len();
+        let pg = clipped_surrogate(
+            &ev.log_prob,
+            old_lp,
+            &Tensor::from_slice(&batch.adv, b, dev)?,
+            cfg.clip_coef,
+        )?;
+        let vl = value_loss(
+            &ev.value,
+            &Tensor::from_slice(&batch.old_v, b, dev)?,
+            &Tensor::from_slice(&batch.ret, b, dev)?,
+            cfg.clip_vloss.then_some(cfg.clip_coef),
+        )?;
+        let ent = ev.entropy.mean_all()?;
+        let mut t = Self {
+            pg: (&pg - (&ent * cfg.ent_coef)?)?,
+            vf: (&vl * cfg.vf_coef)?,
+            seg: None,
+            dep: None,
+            pg_loss: pg.to_scalar::<f32>()? as f64,
+            value_loss: vl.to_scalar::<f32>()? as f64,
+            entropy: ent.to_scalar::<f32>()? as f64,
+            seg_v: 0.0,
+            dep_v: 0.0,
+            w_sq: 0.0,
+            label_sq: 0.0,
+        };
+        if cfg.aux_seg {
+            // A loss configured on with no input is an error, never a silent zero.
+            let z = ev.output.z.as_ref().ok_or_else(|| {
+                Error::Config("aux_seg is on but the policy gives no map Z".into())
+            })?;
+            let seg = segmentation_loss(z, &batch.masks)?;
+            t.seg_v = seg.to_scalar::<f32>()? as f64;
+            t.seg = Some((seg * cfg.seg_coef)?);
+        }
+        if cfg.aux_dep {
+            let wmap = ev.output.w.as_ref().ok_or_else(|| {
+                Error::Config("aux_dep is on but the policy gives no map W".into())
+            })?;
+            let wsel = dep_channels(wmap, cfg.dep_channels)?;
+            t.w_sq = wsel.sqr()?.mean_all()?.to_scalar::<f32>()? as f64;
+            t.label_sq = batch.mid.sqr()?.mean_all()?.to_scalar::<f32>()? as f64;
+            let dep = motion_in_depth_loss(&wsel, &batch.mid)?;
+            t.dep_v = dep.to_scalar::<f32>()? as f64;
+            t.dep = Some((dep * cfg.dep_coef)?);
+        }
+        Ok(t)
+    }
+}
+
+/// One minibatch gathered from the buffer as tensors.
+struct Minibatch {
+    obs: Tensor,
+    actions: Tensor,
+    masks: Tensor,
+    mid: Tensor,
+    old_lp: Vec<f32>,
+    old_v: Vec<f32>,
+    adv: Vec<f32>,
+    ret: Vec<f32>,
+}
+
+impl Minibatch {
+    fn gather(buf: &RolloutBuffer, rows: &[usize], policy: &impl Policy, labels: bool) -> Result<Self> {
+        let spec = buf.spec;
+        let shape = policy.input_shape();
+        let dev = policy.device();
+        let (ol, ml, dl, ad) = (
+            spec.obs_len(),
+            spec.mask_len(),
+            spec.depth_label_len(),
+            spec.action_dim,
+        );
+        let b = rows.len();
+        let mut obs_f = vec![0f32; b * ol];
+        let mut acts = Vec::with_capacity(b * ad);
+        let mut masks = Vec::with_capacity(if labels { b * ml } else { 0 });
+        let mut mid = Vec::with_capacity(if labels { b * dl } else { 0 });
+        for (k, &r) in rows.iter().enumerate() {
+            write_obs_f32(
+                &mut obs_f[k * ol..(k + 1) * ol],
+                &buf.obs[r * ol..(r + 1) * ol],
+                shape,
+            );
+            acts.extend_from_slice(&buf.actions[r * ad..(r + 1) * ad]);
+            if labels {
+                masks.extend(buf.masks[r * ml..(r + 1) * ml].iter().map(|&x| x as f32));
+                mid.extend_from_slice(&buf.log_mid[r * dl..(r + 1) * dl]);
+            }
+        }
+        let (f, c, h, w) = shape;
+        let (lh, lw) = spec.depth_label;
+        let (mb, db) = if labels { (b, b) } else { (0, 0) };
+        Ok(Self {
+            obs: Tensor::from_vec(obs_f, (b, f, c, h, w), dev)?,
+            actions: Tensor::from_vec(acts, (b, ad), dev)?,
+            masks: Tensor::from_vec(masks, (mb, spec.frames, spec.height, spec.width), dev)?,
+            mid: Tensor::from_vec(mid, (db, lh, lw), dev)?,
+            old_lp: rows.iter().map(|&r| buf.log_probs[r]).collect(),
+            old_v: rows.iter().map(|&r| buf.values[r]).collect(),
+            adv: rows.iter().map(|&r| buf.advantages[r]).collect(),
+            ret: rows.iter().map(|&r| buf.returns[r]).collect(),
+        })
     }
 }
 

@@ -127,7 +127,7 @@ fn train_with<P: Policy>(
     let sc = cfg.load_scenario()?;
     let mut env = TrackingVecEnv::new(&sc, cfg.num_envs, cfg.threads)?;
     let mut trainer = match resume {
-        Some(p) => PpoTrainer::resume(net, p)?,
+        Some(p) => PpoTrainer::resume_with(net, p, &cfg.ppo)?,
         None => PpoTrainer::new(net, cfg.ppo.clone())?,
     };
     std::fs::create_dir_all(out).map_err(|e| Error::Output {

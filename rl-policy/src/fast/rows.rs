@@ -10,7 +10,9 @@
 //! (and without the `gemm` crate's packing of one). Plain row-major products are one row.
 //!
 //! With AVX-512 the kernels are intrinsics over blocks of 4 output rows x 4 segments
-//! (16 accumulators, masked tails); elsewhere plain loops do the same sums. The two round
+//! (16 accumulators, masked tails); with AVX2 and FMA, blocks of 4 rows x 1 segment (two
+//! 8-lane halves) for `fwd` and 4 rows x 3 taps for `dot`; elsewhere plain loops do the
+//! same sums. The two round
 //! differently: results agree to float precision across CPUs, exactly on one.
 
 /// One run of at most 16 values: where it starts in the compact operand (`out` of [`fwd`],
@@ -89,6 +91,15 @@ pub(crate) fn fwd(
         unsafe { avx512::fwd(out, ldo, w, ldw, m, src, offs, &reg.segs, bias, accumulate) };
         return;
     }
+    #[cfg(target_arch = "x86_64")]
+    if !super::simd::portable_kernels()
+        && std::is_x86_feature_detected!("avx2")
+        && std::is_x86_feature_detected!("fma")
+    {
+        // SAFETY: the features are present; the asserts above bound every access.
+        unsafe { avx2::fwd(out, ldo, w, ldw, m, src, offs, &reg.segs, bias, accumulate) };
+        return;
+    }
     for i in 0..m {
         let b0 = bias.map_or(0.0, |b| b[i]);
         for sg in &reg.segs {
@@ -132,6 +143,15 @@ pub(crate) fn dot(
     if !super::simd::portable_kernels() && std::is_x86_feature_detected!("avx512f") {
         // SAFETY: the feature is present; the asserts above bound every access.
         unsafe { avx512::dot(dst, ldd, a, lda, m, src, offs, &reg.segs, scale, accumulate) };
+        return;
+    }
+    #[cfg(target_arch = "x86_64")]
+    if !super::simd::portable_kernels()
+        && std::is_x86_feature_detected!("avx2")
+        && std::is_x86_feature_detected!("fma")
+    {
+        // SAFETY: the features are present; the asserts above bound every access.
+        unsafe { avx2::dot(dst, ldd, a, lda, m, src, offs, &reg.segs, scale, accumulate) };
         return;
     }
     for i in 0..m {
@@ -328,6 +348,222 @@ mod avx512 {
                                 4 => dot_block::<$mr, 4>(
                                     d, ldd, ap, lda, s, o, segs, scale, accumulate,
                                 ),
+                                3 => dot_block::<$mr, 3>(
+                                    d, ldd, ap, lda, s, o, segs, scale, accumulate,
+                                ),
+                                2 => dot_block::<$mr, 2>(
+                                    d, ldd, ap, lda, s, o, segs, scale, accumulate,
+                                ),
+                                _ => dot_block::<$mr, 1>(
+                                    d, ldd, ap, lda, s, o, segs, scale, accumulate,
+                                ),
+                            }
+                        };
+                    }
+                    match mr {
+                        4 => go!(4),
+                        3 => go!(3),
+                        2 => go!(2),
+                        _ => go!(1),
+                    }
+                }
+                r += nb;
+            }
+            i += mr;
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+// Register blocks are indexed by their row and column counters.
+#[allow(clippy::needless_range_loop)]
+mod avx2 {
+    //! The same blocked sums with 8-lane registers: a segment of up to 16 values is two
+    //! halves, each loaded under a lane mask (masked-off lanes are never read).
+    use std::arch::x86_64::*;
+
+    use super::Seg;
+
+    /// Lane masks of the two halves of a segment of `len` values.
+    #[inline(always)]
+    fn masks(len: usize) -> [__m256i; 2] {
+        let lane = |k: usize| -> __m256i {
+            let n = len.saturating_sub(8 * k).min(8) as i32;
+            // SAFETY: plain register arithmetic (AVX2 is enabled in every caller).
+            unsafe {
+                let idx = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+                _mm256_cmpgt_epi32(_mm256_set1_epi32(n), idx)
+            }
+        };
+        [lane(0), lane(1)]
+    }
+
+    #[target_feature(enable = "avx2,fma")]
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn fwd_block<const MR: usize>(
+        out: *mut f32,
+        ldo: usize,
+        w: *const f32,
+        ldw: usize,
+        src: *const f32,
+        offs: &[usize],
+        sg: Seg,
+        bias: [f32; 4],
+        accumulate: bool,
+    ) {
+        let mk = masks(sg.len);
+        let mut acc: [[__m256; 2]; MR] = std::array::from_fn(|i| [_mm256_set1_ps(bias[i]); 2]);
+        for (r, &off) in offs.iter().enumerate() {
+            // SAFETY (this function): masked-off lanes are not touched; the caller bounds
+            // the segment of every tap within `src`, and rows `i < MR` within `w`, `out`.
+            let b: [__m256; 2] = std::array::from_fn(|h| unsafe {
+                _mm256_maskload_ps(src.add(off + sg.src + 8 * h), mk[h])
+            });
+            for i in 0..MR {
+                let a = _mm256_set1_ps(unsafe { *w.add(i * ldw + r) });
+                for h in 0..2 {
+                    acc[i][h] = _mm256_fmadd_ps(a, b[h], acc[i][h]);
+                }
+            }
+        }
+        for i in 0..MR {
+            for h in 0..2 {
+                let p = unsafe { out.add(i * ldo + sg.at + 8 * h) };
+                let x = if accumulate {
+                    _mm256_add_ps(unsafe { _mm256_maskload_ps(p, mk[h]) }, acc[i][h])
+                } else {
+                    acc[i][h]
+                };
+                unsafe { _mm256_maskstore_ps(p, mk[h], x) };
+            }
+        }
+    }
+
+    #[target_feature(enable = "avx2,fma")]
+    #[allow(clippy::too_many_arguments)]
+    pub(super) unsafe fn fwd(
+        out: &mut [f32],
+        ldo: usize,
+        w: &[f32],
+        ldw: usize,
+        m: usize,
+        src: &[f32],
+        offs: &[usize],
+        segs: &[Seg],
+        bias: Option<&[f32]>,
+        accumulate: bool,
+    ) {
+        let mut i = 0;
+        while i < m {
+            let mr = (m - i).min(4);
+            let bias: [f32; 4] = std::array::from_fn(|r| {
+                if r < mr {
+                    bias.map_or(0.0, |b| b[i + r])
+                } else {
+                    0.0
+                }
+            });
+            for &sg in segs {
+                // SAFETY: rows i..i + mr exist in `w` and `out` (checked by the caller).
+                unsafe {
+                    let o = out.as_mut_ptr().add(i * ldo);
+                    let wp = w.as_ptr().add(i * ldw);
+                    let s = src.as_ptr();
+                    match mr {
+                        4 => fwd_block::<4>(o, ldo, wp, ldw, s, offs, sg, bias, accumulate),
+                        3 => fwd_block::<3>(o, ldo, wp, ldw, s, offs, sg, bias, accumulate),
+                        2 => fwd_block::<2>(o, ldo, wp, ldw, s, offs, sg, bias, accumulate),
+                        _ => fwd_block::<1>(o, ldo, wp, ldw, s, offs, sg, bias, accumulate),
+                    }
+                }
+            }
+            i += mr;
+        }
+    }
+
+    /// Sum of the eight lanes.
+    #[target_feature(enable = "avx2,fma")]
+    fn hsum(v: __m256) -> f32 {
+        let lo = _mm256_castps256_ps128(v);
+        let hi = _mm256_extractf128_ps(v, 1);
+        let s = _mm_add_ps(lo, hi);
+        let s = _mm_add_ps(s, _mm_movehl_ps(s, s));
+        let s = _mm_add_ss(s, _mm_shuffle_ps(s, s, 1));
+        _mm_cvtss_f32(s)
+    }
+
+    #[target_feature(enable = "avx2,fma")]
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn dot_block<const MR: usize, const NB: usize>(
+        dst: *mut f32,
+        ldd: usize,
+        a: *const f32,
+        lda: usize,
+        src: *const f32,
+        offs: &[usize],
+        segs: &[Seg],
+        scale: f32,
+        accumulate: bool,
+    ) {
+        let mut acc = [[_mm256_setzero_ps(); NB]; MR];
+        for sg in segs {
+            let mk = masks(sg.len);
+            for h in 0..2 {
+                if sg.len <= 8 * h {
+                    break;
+                }
+                // SAFETY: masked lanes only; rows and offsets bounded by the caller.
+                let av: [__m256; MR] = std::array::from_fn(|i| unsafe {
+                    _mm256_maskload_ps(a.add(i * lda + sg.at + 8 * h), mk[h])
+                });
+                for s in 0..NB {
+                    let b = unsafe { _mm256_maskload_ps(src.add(offs[s] + sg.src + 8 * h), mk[h]) };
+                    for i in 0..MR {
+                        acc[i][s] = _mm256_fmadd_ps(av[i], b, acc[i][s]);
+                    }
+                }
+            }
+        }
+        for i in 0..MR {
+            for s in 0..NB {
+                let v = scale * hsum(acc[i][s]);
+                let d = unsafe { &mut *dst.add(i * ldd + s) };
+                *d = if accumulate { *d + v } else { v };
+            }
+        }
+    }
+
+    #[target_feature(enable = "avx2,fma")]
+    #[allow(clippy::too_many_arguments)]
+    pub(super) unsafe fn dot(
+        dst: &mut [f32],
+        ldd: usize,
+        a: &[f32],
+        lda: usize,
+        m: usize,
+        src: &[f32],
+        offs: &[usize],
+        segs: &[Seg],
+        scale: f32,
+        accumulate: bool,
+    ) {
+        let nr = offs.len();
+        let mut i = 0;
+        while i < m {
+            let mr = (m - i).min(4);
+            let mut r = 0;
+            while r < nr {
+                let nb = (nr - r).min(3);
+                // SAFETY: rows i..i + mr of `a` and `dst`, columns r..r + nb of `dst`,
+                // checked by the caller.
+                unsafe {
+                    let d = dst.as_mut_ptr().add(i * ldd + r);
+                    let ap = a.as_ptr().add(i * lda);
+                    let o = &offs[r..r + nb];
+                    let s = src.as_ptr();
+                    macro_rules! go {
+                        ($mr:literal) => {
+                            match nb {
                                 3 => dot_block::<$mr, 3>(
                                     d, ldd, ap, lda, s, o, segs, scale, accumulate,
                                 ),
