@@ -6,6 +6,7 @@
 //! - [`config`]: [`PpoConfig`], Table 1's hyperparameters and the open choices.
 //! - [`trainer`]: the [`Trainer`] trait and [`PpoTrainer`] (Algorithm 1).
 //! - [`buffer`]: the [`RolloutBuffer`].
+//! - [`distill`]: [`DistillTrainer`], DAgger imitation of an environment's teacher.
 //! - [`gae`]: generalised advantage estimation (Eq. 6).
 //! - [`losses`]: clipped surrogate (Eq. 5), value loss, L_Seg (Eq. 14), L_Dep (Eq. 19),
 //!   approximate KL, clip fraction, explained variance.
@@ -17,6 +18,7 @@
 pub mod blob;
 pub mod buffer;
 pub mod config;
+pub mod distill;
 pub mod error;
 pub mod gae;
 pub mod losses;
@@ -28,6 +30,7 @@ pub mod vec_env;
 
 pub use buffer::RolloutBuffer;
 pub use config::{DepChannels, PpoConfig};
+pub use distill::{DistillConfig, DistillTrainer};
 pub use error::{Error, Result};
 pub use metrics::IterationMetrics;
 pub use optim::Adam;

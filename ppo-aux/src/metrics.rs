@@ -88,6 +88,9 @@ pub struct IterationMetrics {
     /// value, segmentation, motion in depth), when `grad_diagnostics_every` asks for it.
     #[serde(rename = "diag/term_grad_norms", default)]
     pub term_grad_norms: Option<[f64; 4]>,
+    /// Distillation only: the probability of executing the teacher's action.
+    #[serde(rename = "distill/beta", default, skip_serializing_if = "Option::is_none")]
+    pub beta: Option<f64>,
 }
 
 const COLUMNS: [&str; 30] = [

@@ -142,17 +142,7 @@ impl<P: Policy> PpoTrainer<P> {
         policy.load_state(&tensors)?;
         let mut t = Self::new(policy, state.config.clone())?;
         t.opt.load_state(&tensors, state.adam_step)?;
-        let bad = |what: &str| Error::Checkpoint(format!("{}: bad rng {what}", path.display()));
-        let seed_bytes: Vec<u8> = (0..32)
-            .map(|i| u8::from_str_radix(state.rng[0].get(2 * i..2 * i + 2).unwrap_or("zz"), 16))
-            .collect::<std::result::Result<_, _>>()
-            .map_err(|_| bad("seed"))?;
-        let mut seed = [0u8; 32];
-        seed.copy_from_slice(&seed_bytes);
-        let mut rng = ChaCha8Rng::from_seed(seed);
-        rng.set_stream(state.rng[1].parse().map_err(|_| bad("stream"))?);
-        rng.set_word_pos(state.rng[2].parse().map_err(|_| bad("position"))?);
-        t.rng = rng;
+        t.rng = rng_from_state(&state.rng, path)?;
         t.iteration = state.iteration;
         t.global_step = state.global_step;
         t.wall_s = state.wall_s;
@@ -656,7 +646,23 @@ impl Minibatch {
     }
 }
 
-fn rng_state(rng: &ChaCha8Rng) -> [String; 3] {
+/// Rebuilds the generator saved by [`rng_state`].
+pub(crate) fn rng_from_state(state: &[String; 3], path: &Path) -> Result<ChaCha8Rng> {
+    let bad = |what: &str| Error::Checkpoint(format!("{}: bad rng {what}", path.display()));
+    let seed_bytes: Vec<u8> = (0..32)
+        .map(|i| u8::from_str_radix(state[0].get(2 * i..2 * i + 2).unwrap_or("zz"), 16))
+        .collect::<std::result::Result<_, _>>()
+        .map_err(|_| bad("seed"))?;
+    let mut seed = [0u8; 32];
+    seed.copy_from_slice(&seed_bytes);
+    let mut rng = ChaCha8Rng::from_seed(seed);
+    rng.set_stream(state[1].parse().map_err(|_| bad("stream"))?);
+    rng.set_word_pos(state[2].parse().map_err(|_| bad("position"))?);
+    Ok(rng)
+}
+
+/// The generator's seed (hex), stream and word position.
+pub(crate) fn rng_state(rng: &ChaCha8Rng) -> [String; 3] {
     let seed: String = rng.get_seed().iter().map(|b| format!("{b:02x}")).collect();
     [
         seed,

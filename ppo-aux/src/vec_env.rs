@@ -87,4 +87,16 @@ pub trait VecEnv {
     /// Steps every environment with its action (`num_envs * action_dim` values, normalised
     /// to [-1, 1]); environments whose episode ends reset in the same step.
     fn step(&mut self, actions: &[f32]) -> Result<VecStep<'_>, EnvError>;
+
+    /// A privileged teacher's actions for the current observations (`num_envs *
+    /// action_dim` values into `out`), for imitation ([`crate::distill`]). Call it once per
+    /// step, after `reset` or `step`: a teacher with memory (a derivative term) advances
+    /// with each call. Environments without a teacher return an error (the default).
+    fn expert_actions(&mut self, out: &mut [f32]) -> Result<(), EnvError> {
+        let _ = out;
+        Err(EnvError {
+            env: 0,
+            message: "this environment has no expert to imitate".into(),
+        })
+    }
 }

@@ -9,11 +9,13 @@
 //! - [`labels`]: the motion-in-depth label (Eq. 18, 19);
 //! - [`spaces`]: observation and action spaces;
 //! - [`oracle`]: the oracle controller;
-//! - [`rollout`]: episodes, metrics and recordings.
+//! - [`rollout`]: episodes, metrics and recordings;
+//! - [`eval`]: the evaluation protocol (seed splits, batched episodes, intervals).
 
 pub mod baselines;
 pub mod env;
 pub mod error;
+pub mod eval;
 pub mod labels;
 pub mod oracle;
 pub mod reward;

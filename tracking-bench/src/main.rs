@@ -14,7 +14,7 @@ use tracking_bench::baselines::{Kcf, Mil, Rect, ThreeStageController, ThreeStage
 use tracking_bench::oracle::oracle_actions;
 use tracking_bench::rollout::HighLevel;
 use tracking_bench::rollout::{Recording, Summary, run_episode, write_metrics, write_recording};
-use tracking_bench::train::{LearnedController, TrainConfig, train};
+use tracking_bench::train::{LearnedController, TrainConfig};
 use tracking_bench::{Oracle, OracleGains, Scenario, TrackingEnv, TrackingVecEnv};
 
 #[derive(Parser)]
@@ -116,9 +116,54 @@ enum Command {
         /// Output folder (metrics, checkpoints, learning curve).
         #[arg(long, default_value = "runs/paper")]
         out: PathBuf,
+        /// Continue from this checkpoint (its settings must match the config's but for
+        /// `total_iterations`).
+        #[arg(long)]
+        resume: Option<PathBuf>,
+        /// Start from this checkpoint's weights (a distilled network, say) instead of a
+        /// fresh network: fine-tuning.
+        #[arg(long)]
+        init: Option<PathBuf>,
+    },
+    /// Distils the privileged oracle into the camera network (DAgger: states the student
+    /// visits, labelled with the oracle's commands; auxiliary losses on).
+    Distill {
+        /// Run configuration (TOML; `tracking-bench/configs/distill.toml`).
+        #[arg(long, default_value = "tracking-bench/configs/distill.toml")]
+        config: PathBuf,
+        /// Output folder (metrics, checkpoints, learning curve).
+        #[arg(long, default_value = "runs/distill")]
+        out: PathBuf,
         /// Continue from this checkpoint.
         #[arg(long)]
         resume: Option<PathBuf>,
+    },
+    /// Scores checkpoints on a seed split of a scenario (validation seeds to choose a
+    /// checkpoint, test seeds to report it): a CSV row per checkpoint with 95% intervals
+    /// and an evaluation-curve PNG against wall-clock and env steps.
+    Eval {
+        /// A run folder: scores each of its checkpoints not yet in the CSV.
+        #[arg(long)]
+        run: Option<PathBuf>,
+        /// Checkpoints to score (instead of, or beside, `--run`'s).
+        #[arg(long, num_args = 1..)]
+        checkpoints: Vec<PathBuf>,
+        /// Scenario file.
+        #[arg(long, default_value = "tracking-bench/scenarios/train.toml")]
+        scenario: PathBuf,
+        /// Seed split.
+        #[arg(long, value_enum, default_value = "validation")]
+        split: tracking_bench::eval::Split,
+        /// Episodes per checkpoint.
+        #[arg(long, default_value_t = 50)]
+        episodes: usize,
+        /// Keep watching `--run` for new checkpoints until its last iteration is scored.
+        #[arg(long)]
+        watch: bool,
+        /// The CSV (default `<run>/eval-<scenario>-<split>.csv`, or
+        /// `out/eval/eval-<scenario>-<split>.csv` without `--run`); the PNG goes beside it.
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
     /// Runs a passive tracker over a folder of PNG frames and writes the boxes as JSON;
     /// with a `gt.json` in the folder, also scores them.
@@ -191,6 +236,97 @@ fn bar(n: u64, what: &str) -> ProgressBar {
     );
     b.set_message(what.to_string());
     b
+}
+
+fn eval_command(
+    run: Option<PathBuf>,
+    checkpoints: Vec<PathBuf>,
+    scenario: &std::path::Path,
+    split: tracking_bench::eval::Split,
+    episodes: usize,
+    watch: bool,
+    out: Option<PathBuf>,
+) -> anyhow::Result<()> {
+    use tracking_bench::eval::{
+        append_csv, plot_eval_curve, read_csv, run_checkpoints, score_checkpoint,
+    };
+    if run.is_none() && checkpoints.is_empty() {
+        bail!("eval needs --run DIR or --checkpoints FILE...");
+    }
+    if episodes == 0 {
+        bail!("--episodes must be at least 1");
+    }
+    let sc = Scenario::from_path(scenario)?;
+    let csv = out.unwrap_or_else(|| {
+        run.clone()
+            .unwrap_or_else(|| PathBuf::from("out/eval"))
+            .join(format!("eval-{}-{}.csv", sc.name, split.name()))
+    });
+    if let Some(dir) = csv.parent() {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    let png = csv.with_extension("png");
+    let mut rows = read_csv(&csv)?;
+    let mut last_iteration = None;
+    loop {
+        let mut todo = checkpoints.clone();
+        if let Some(r) = &run {
+            todo.extend(run_checkpoints(r));
+        }
+        todo.retain(|p| !rows.iter().any(|r| r.checkpoint == p.display().to_string()));
+        for p in &todo {
+            let (row, _) = score_checkpoint(p, &sc, split, episodes)
+                .with_context(|| format!("scoring {}", p.display()))?;
+            println!(
+                "{} iteration={} wall_min={:.1} {}",
+                p.display(),
+                row.iteration,
+                row.wall_s / 60.0,
+                row.summary.line()
+            );
+            append_csv(&csv, &row)?;
+            rows.push(row);
+            plot_eval_curve(&rows, &png)?;
+        }
+        if !watch {
+            break;
+        }
+        if last_iteration.is_none()
+            && let Some(r) = &run
+            && let Some(p) = run_checkpoints(r).last()
+        {
+            let side = rl_policy::checkpoint::read_sidecar(p)?;
+            last_iteration = side.extra["trainer"]["config"]["total_iterations"].as_u64();
+        }
+        let done = rows
+            .iter()
+            .map(|r| r.iteration as u64)
+            .max()
+            .zip(last_iteration)
+            .is_some_and(|(have, want)| have >= want);
+        if done {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_secs(20));
+    }
+    println!("csv: {} png: {}", csv.display(), png.display());
+    if let Some(best) = rows
+        .iter()
+        .max_by(|a, b| {
+            (a.summary.completion, a.summary.mean_steps)
+                .partial_cmp(&(b.summary.completion, b.summary.mean_steps))
+                .unwrap_or(std::cmp::Ordering::Equal)
+        })
+    {
+        println!(
+            "checkpoints={} best={} best_iteration={} {}",
+            rows.len(),
+            best.checkpoint,
+            best.iteration,
+            best.summary.line()
+        );
+    }
+    Ok(())
 }
 
 fn main() -> std::process::ExitCode {
@@ -266,6 +402,15 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             println!("metrics: {}", out.display());
             println!("{}", summary.line());
         }
+        Command::Eval {
+            run,
+            checkpoints,
+            scenario,
+            split,
+            episodes,
+            watch,
+            out,
+        } => eval_command(run, checkpoints, &scenario, split, episodes, watch, out)?,
         Command::Track {
             tracker: kind,
             frames,
@@ -295,13 +440,37 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 ),
             }
         }
-        Command::Train {
+        Command::Distill {
             config,
             out,
             resume,
         } => {
+            let cfg = tracking_bench::train::DistillRunConfig::from_path(&config)?;
+            let log = tracking_bench::train::distill(&cfg, &out, resume.as_deref(), true)?;
+            if let Some(m) = log.last() {
+                println!(
+                    "iterations={} global_step={} episodic_length={} sps={:.1}",
+                    m.iteration,
+                    m.global_step,
+                    m.episodic_length.map_or("-".into(), |r| format!("{r:.1}")),
+                    m.sps
+                );
+            }
+        }
+        Command::Train {
+            config,
+            out,
+            resume,
+            init,
+        } => {
             let cfg = TrainConfig::from_path(&config)?;
-            let log = train(&cfg, &out, resume.as_deref(), true)?;
+            let log = tracking_bench::train::train_from(
+                &cfg,
+                &out,
+                resume.as_deref(),
+                init.as_deref(),
+                true,
+            )?;
             if let Some(m) = log.last() {
                 println!(
                     "iterations={} global_step={} episodic_return={} sps={:.1}",

@@ -4,7 +4,9 @@
 use std::path::{Path, PathBuf};
 
 use plotters::prelude::*;
-use ppo_aux::{IterationMetrics, PpoConfig, PpoTrainer, RunOptions, Trainer};
+use ppo_aux::{
+    DistillConfig, DistillTrainer, IterationMetrics, PpoConfig, PpoTrainer, RunOptions, Trainer,
+};
 use rl_policy::{FastNet, Policy, Sampling, TrackerNet, TrackerNetConfig};
 use serde::{Deserialize, Serialize};
 
@@ -92,6 +94,105 @@ impl TrainConfig {
     }
 }
 
+/// A distillation run's configuration (`configs/distill.toml`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DistillRunConfig {
+    /// Scenario file, relative to the working directory.
+    pub scenario: PathBuf,
+    /// Actors.
+    #[serde(default = "two")]
+    pub num_envs: usize,
+    /// Threads stepping the actors.
+    #[serde(default = "two")]
+    pub threads: usize,
+    /// The distillation's hyperparameters.
+    #[serde(default)]
+    pub distill: DistillConfig,
+    /// The student network (velocity mode: the oracle teaches two commands).
+    #[serde(default)]
+    pub network: TrackerNetConfig,
+}
+
+impl DistillRunConfig {
+    /// Reads and checks a TOML file.
+    pub fn from_path(path: &Path) -> Result<Self> {
+        let s = std::fs::read_to_string(path).map_err(|e| cfg_err(path, e))?;
+        let c: Self = toml::from_str(&s).map_err(|e| cfg_err(path, e))?;
+        c.distill.validate()?;
+        c.network.validate()?;
+        if c.num_envs == 0 || c.threads == 0 {
+            return Err(cfg_err(path, "num_envs and threads must be at least 1"));
+        }
+        if c.network.action_dim != 2 {
+            return Err(cfg_err(
+                path,
+                "distillation imitates the oracle, which gives 2 velocity commands: action_dim must be 2",
+            ));
+        }
+        Ok(c)
+    }
+}
+
+/// Distils the oracle into the camera network (or resumes) into `out`, with the same
+/// files as [`train`].
+pub fn distill(
+    cfg: &DistillRunConfig,
+    out: &Path,
+    resume: Option<&Path>,
+    progress: bool,
+) -> Result<Vec<IterationMetrics>> {
+    let sc = Scenario::from_path(&cfg.scenario)?;
+    if sc.action != ActionMode::Velocity {
+        return Err(Error::Config(
+            "distillation needs a velocity-mode scenario (the oracle's commands)".into(),
+        ));
+    }
+    let mut env = TrackingVecEnv::new(&sc, cfg.num_envs, cfg.threads)?;
+    let net = FastNet::new(cfg.network, cfg.distill.seed)?;
+    let mut trainer = match resume {
+        Some(p) => DistillTrainer::resume(net, p, &cfg.distill)?,
+        None => DistillTrainer::new(net, cfg.distill.clone())?,
+    };
+    trainer.config.total_iterations = cfg.distill.total_iterations;
+    let every = trainer.config.checkpoint_every;
+    run_loop(&mut trainer, &mut env, out, every, cfg.distill.total_iterations, progress)
+}
+
+fn run_loop(
+    trainer: &mut dyn Trainer,
+    env: &mut TrackingVecEnv,
+    out: &Path,
+    checkpoint_every: usize,
+    total_iterations: usize,
+    progress: bool,
+) -> Result<Vec<IterationMetrics>> {
+    std::fs::create_dir_all(out).map_err(|e| Error::Output {
+        path: out.display().to_string(),
+        message: e.to_string(),
+    })?;
+    let opts = RunOptions {
+        out_dir: out.to_path_buf(),
+        checkpoint_every,
+        total_iterations,
+        progress,
+    };
+    let mut history = ppo_aux::metrics::read_jsonl(&out.join("metrics.jsonl")).unwrap_or_default();
+    history.retain(|m| m.iteration <= trainer.iteration());
+    let png = out.join("learning_curve.png");
+    let mut plot_err = None;
+    let ran = ppo_aux::train(trainer, env, &opts, &mut |m| {
+        history.push(m.clone());
+        if let Err(e) = plot_learning_curve(&history, &png) {
+            plot_err = Some(e);
+        }
+    })?;
+    if let Some(e) = plot_err {
+        return Err(e);
+    }
+    Ok(ran)
+}
+
 /// Trains (or resumes) a run into `out`: `metrics.jsonl`, `metrics.csv`,
 /// `checkpoints/iter-*.safetensors` with sidecars, and `learning_curve.png` refreshed after
 /// every iteration. Returns this invocation's metrics.
@@ -101,17 +202,37 @@ pub fn train(
     resume: Option<&Path>,
     progress: bool,
 ) -> Result<Vec<IterationMetrics>> {
+    train_from(cfg, out, resume, None, progress)
+}
+
+/// [`train`], optionally starting from the weights of `init` (a distilled network, say):
+/// its weights and batch-norm statistics, not its optimiser state or counters.
+pub fn train_from(
+    cfg: &TrainConfig,
+    out: &Path,
+    resume: Option<&Path>,
+    init: Option<&Path>,
+    progress: bool,
+) -> Result<Vec<IterationMetrics>> {
+    if resume.is_some() && init.is_some() {
+        return Err(Error::Config(
+            "--resume continues a run, --init starts one: give one of them".into(),
+        ));
+    }
     match cfg.engine {
-        Engine::Fast => train_with(
-            FastNet::new(cfg.network, cfg.ppo.seed)?,
-            cfg,
-            out,
-            resume,
-            progress,
-        ),
+        Engine::Fast => {
+            let net = FastNet::new(cfg.network, cfg.ppo.seed)?;
+            if let Some(p) = init {
+                ppo_aux::distill::load_weights(&net, p)?;
+            }
+            train_with(net, cfg, out, resume, progress)
+        }
         Engine::Reference => {
             let dev = rl_policy::default_device();
             let net = TrackerNet::new(cfg.network, cfg.ppo.seed, &dev)?;
+            if let Some(p) = init {
+                ppo_aux::distill::load_weights(&net, p)?;
+            }
             train_with(net, cfg, out, resume, progress)
         }
     }
@@ -130,31 +251,9 @@ fn train_with<P: Policy>(
         Some(p) => PpoTrainer::resume_with(net, p, &cfg.ppo)?,
         None => PpoTrainer::new(net, cfg.ppo.clone())?,
     };
-    std::fs::create_dir_all(out).map_err(|e| Error::Output {
-        path: out.display().to_string(),
-        message: e.to_string(),
-    })?;
-    let opts = RunOptions {
-        out_dir: out.to_path_buf(),
-        checkpoint_every: trainer.config.checkpoint_every,
-        total_iterations: cfg.ppo.total_iterations,
-        progress,
-    };
     trainer.config.total_iterations = cfg.ppo.total_iterations;
-    let mut history = ppo_aux::metrics::read_jsonl(&out.join("metrics.jsonl")).unwrap_or_default();
-    history.retain(|m| m.iteration <= trainer.iteration());
-    let png = out.join("learning_curve.png");
-    let mut plot_err = None;
-    let ran = ppo_aux::train(&mut trainer, &mut env, &opts, &mut |m| {
-        history.push(m.clone());
-        if let Err(e) = plot_learning_curve(&history, &png) {
-            plot_err = Some(e);
-        }
-    })?;
-    if let Some(e) = plot_err {
-        return Err(e);
-    }
-    Ok(ran)
+    let every = trainer.config.checkpoint_every;
+    run_loop(&mut trainer, &mut env, out, every, cfg.ppo.total_iterations, progress)
 }
 
 /// One panel of the learning curve: title, x label, points.

@@ -111,6 +111,8 @@ pub struct TrackingVecEnv {
     masks: Vec<u8>,
     mid: Vec<f32>,
     errors: Vec<Option<String>>,
+    /// The oracle of each environment: the teacher of [`VecEnv::expert_actions`].
+    oracles: Vec<crate::Oracle>,
 }
 
 impl std::fmt::Debug for TrackingVecEnv {
@@ -165,6 +167,7 @@ impl TrackingVecEnv {
             masks: vec![0; n * spec.mask_len()],
             mid: vec![0.0; n * spec.depth_label_len()],
             errors: vec![None; n],
+            oracles: vec![crate::Oracle::new(scenario, crate::OracleGains::default()); n],
             slots,
             spec,
         })
@@ -300,5 +303,33 @@ impl VecEnv for TrackingVecEnv {
         self.run(Op::Step, actions);
         self.first_error()?;
         Ok(self.view())
+    }
+
+    /// The oracle's actions (velocity mode only): a PD on the true distance and bearing.
+    fn expert_actions(&mut self, out: &mut [f32]) -> Result<(), EnvError> {
+        let n = self.slots.len();
+        if self.spec.action_dim != 2 || out.len() != 2 * n {
+            return Err(EnvError {
+                env: 0,
+                message: format!(
+                    "the oracle gives 2 actions per environment (velocity mode); asked for {} values of {} environments with {} actions each",
+                    out.len(),
+                    n,
+                    self.spec.action_dim
+                ),
+            });
+        }
+        for ((slot, o), a) in self
+            .slots
+            .iter()
+            .zip(self.oracles.iter_mut())
+            .zip(out.chunks_mut(2))
+        {
+            if slot.env.info().step == 0 {
+                o.reset();
+            }
+            a.copy_from_slice(&o.act(slot.env.info()));
+        }
+        Ok(())
     }
 }
