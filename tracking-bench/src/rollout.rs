@@ -14,8 +14,9 @@ use target_walker::TargetMotion;
 pub trait HighLevel {
     /// Called at every episode start.
     fn reset(&mut self, env: &TrackingEnv);
-    /// The action for the current step.
-    fn act(&mut self, env: &TrackingEnv) -> Vec<f32>;
+    /// The action for the current step; an error (a failed forward pass, say) ends the
+    /// episode with it rather than substituting a command.
+    fn act(&mut self, env: &TrackingEnv) -> Result<Vec<f32>>;
 }
 
 /// Zero commands every step: in the velocity action mode the quadrotor holds its position
@@ -28,8 +29,8 @@ pub struct Hover {
 
 impl HighLevel for Hover {
     fn reset(&mut self, _env: &TrackingEnv) {}
-    fn act(&mut self, _env: &TrackingEnv) -> Vec<f32> {
-        vec![0.0; self.action_dim]
+    fn act(&mut self, _env: &TrackingEnv) -> Result<Vec<f32>> {
+        Ok(vec![0.0; self.action_dim])
     }
 }
 
@@ -37,8 +38,8 @@ impl HighLevel for Oracle {
     fn reset(&mut self, _env: &TrackingEnv) {
         Oracle::reset(self);
     }
-    fn act(&mut self, env: &TrackingEnv) -> Vec<f32> {
-        Oracle::act(self, env.info()).to_vec()
+    fn act(&mut self, env: &TrackingEnv) -> Result<Vec<f32>> {
+        Ok(Oracle::act(self, env.info()).to_vec())
     }
 }
 
@@ -141,7 +142,7 @@ pub fn run_episode(
     };
     keep(env, &mut record);
     loop {
-        let action = ctrl.act(env);
+        let action = ctrl.act(env)?;
         let s = env.step(&action)?;
         ret += s.reward;
         rho_err += (s.info.rho - rho_d).abs();

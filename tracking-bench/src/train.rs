@@ -368,18 +368,13 @@ impl LearnedController {
 impl HighLevel for LearnedController {
     fn reset(&mut self, _env: &TrackingEnv) {}
 
-    fn act(&mut self, env: &TrackingEnv) -> Vec<f32> {
+    fn act(&mut self, env: &TrackingEnv) -> Result<Vec<f32>> {
         let o = env.observation();
         let n = o.frames[0].rgb.len();
         self.obs.resize(3 * n, 0);
         o.write_rgb(&mut self.obs);
-        let run = || -> rl_policy::Result<Vec<f32>> {
-            let t =
-                rl_policy::obs_to_tensor(&self.obs, 1, self.net.input_shape(), self.net.device())?;
-            let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
-            Ok(self.net.act(&t, Sampling::Deterministic, &mut rng)?.actions)
-        };
-        // A failed forward pass hovers (zero commands) rather than abort the episode.
-        run().unwrap_or_else(|_| vec![0.0; self.net.action_dim()])
+        let t = rl_policy::obs_to_tensor(&self.obs, 1, self.net.input_shape(), self.net.device())?;
+        let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
+        Ok(self.net.act(&t, Sampling::Deterministic, &mut rng)?.actions)
     }
 }

@@ -80,8 +80,8 @@ fn mil_follows_the_person() {
 struct Hover;
 impl tracking_bench::rollout::HighLevel for Hover {
     fn reset(&mut self, _env: &tracking_bench::TrackingEnv) {}
-    fn act(&mut self, _env: &tracking_bench::TrackingEnv) -> Vec<f32> {
-        vec![0.0, 0.0]
+    fn act(&mut self, _env: &tracking_bench::TrackingEnv) -> tracking_bench::Result<Vec<f32>> {
+        Ok(vec![0.0, 0.0])
     }
 }
 
@@ -138,4 +138,72 @@ fn trackers_give_the_same_boxes_on_every_instruction_set() {
         assert_eq!(auto, base, "{name}");
         assert!(auto.iter().filter(|b| b.is_some()).count() > 10, "{name}");
     }
+}
+
+/// KCF that sees a blank grey image instead of the camera frame on calls `hide` (the
+/// target hidden for a few frames), the real frames otherwise.
+struct Hidden {
+    inner: Kcf,
+    calls: usize,
+    hide: std::ops::Range<usize>,
+    grey: Vec<u8>,
+}
+
+impl Tracker for Hidden {
+    fn init(&mut self, frame: ImageView<'_>, bbox: Rect) -> Result<(), TrackerError> {
+        self.grey = vec![128; frame.rgb.len()];
+        self.inner.init(frame, bbox)
+    }
+    fn update(&mut self, frame: ImageView<'_>) -> Option<(Rect, f64)> {
+        self.calls += 1;
+        if self.hide.contains(&self.calls) {
+            let blank = ImageView {
+                rgb: &self.grey,
+                ..frame
+            };
+            return self.inner.update(blank);
+        }
+        self.inner.update(frame)
+    }
+    fn name(&self) -> &'static str {
+        "hidden-kcf"
+    }
+}
+
+#[test]
+fn the_three_stage_controller_retries_a_lost_tracker_by_default_and_can_give_up() {
+    let sc = person_scenario();
+    let mut env = tracking_bench::TrackingEnv::new(sc.clone()).unwrap();
+    let hide = 10..16;
+    let fly = |on_lost: OnLost, env: &mut tracking_bench::TrackingEnv| {
+        let tracker = Hidden {
+            inner: Kcf::default(),
+            calls: 0,
+            hide: hide.clone(),
+            grey: Vec::new(),
+        };
+        let mut ctrl = ThreeStageController::new(tracker, &sc, ThreeStageGains::default())
+            .with_on_lost(on_lost);
+        let m = tracking_bench::rollout::run_episode(env, &mut ctrl, 0, 101, None).unwrap();
+        (m.steps, ctrl.boxes.clone(), ctrl.tracker.calls)
+    };
+    let (retry_steps, retry_boxes, retry_calls) = fly(OnLost::Retry, &mut env);
+    let (give_steps, give_boxes, give_calls) = fly(OnLost::GiveUp, &mut env);
+    // Both lose the target on the blank frames (box index = call index: box 0 is the
+    // initialisation frame).
+    let first_lost = |b: &[Option<Rect>]| b.iter().position(|x| x.is_none()).unwrap();
+    assert!(hide.contains(&first_lost(&retry_boxes)), "{retry_boxes:?}");
+    assert_eq!(first_lost(&retry_boxes), first_lost(&give_boxes));
+    // Retry asks the tracker on every frame and flies on its box again once the real
+    // frames are back; give-up stops asking.
+    // (The first act sees the initialisation frame and does not call the tracker.)
+    assert_eq!(retry_calls, retry_steps as usize - 1);
+    assert!(
+        retry_boxes[hide.end..].iter().take(5).all(|b| b.is_some()),
+        "retry did not recover: {:?}",
+        &retry_boxes[hide.end..hide.end + 5]
+    );
+    assert!(give_boxes[first_lost(&give_boxes)..].iter().all(|b| b.is_none()));
+    assert_eq!(give_calls, first_lost(&give_boxes));
+    assert!(retry_steps >= give_steps, "retry {retry_steps} vs give up {give_steps}");
 }

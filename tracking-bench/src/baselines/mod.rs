@@ -27,5 +27,5 @@ pub mod tracker;
 
 pub use kcf::{Kcf, KcfParams};
 pub use mil::{Mil, MilParams};
-pub use three_stage::{ThreeStageController, ThreeStageGains};
-pub use tracker::{ImageView, Rect, Tracker};
+pub use three_stage::{OnLost, ThreeStageController, ThreeStageGains};
+pub use tracker::{ImageView, Rect, Tracker, TrackerError};

@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 
 use super::tracker::{ImageView, Rect, Tracker};
 use crate::env::TrackingEnv;
+use crate::error::Result;
 use crate::rollout::HighLevel;
 
 /// Gains of the high-level PID (the oracle's, chosen on the training scenario; see
@@ -38,6 +39,21 @@ impl Default for ThreeStageGains {
     }
 }
 
+/// What the controller does on the frames where its tracker reports failure.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OnLost {
+    /// Keep calling the tracker on every new frame (its model unchanged while it fails,
+    /// as OpenCV's KCF and MIL behave) and hold the safe command, zero speed and zero yaw
+    /// rate (the low-level PID holds position, heading and height), until it reports
+    /// success again; then fly on its box. How OpenCV's users run these trackers.
+    #[default]
+    Retry,
+    /// Stop calling the tracker after its first failure and hold the safe command for the
+    /// rest of the episode.
+    GiveUp,
+}
+
 /// A passive tracker with a high-level PID on its box.
 ///
 /// The forward command comes from two distance cues. The box height relative to its
@@ -49,13 +65,16 @@ impl Default for ThreeStageGains {
 /// vehicle's roll and pitch taken out (the attitude estimate), since a quadrotor tilts to
 /// accelerate and would otherwise see its own tilt as target motion (the coupling the
 /// paper names as a cause of the baselines' failures). The yaw command is the bearing of
-/// the box centre's ground point. When the tracker reports the target lost, the
-/// controller hovers (zero commands) for the rest of the episode.
+/// the box centre's ground point. On frames where the tracker reports the target lost,
+/// the controller holds zero commands; [`OnLost`] says whether it keeps asking the
+/// tracker (the default) or gives up for the episode.
 pub struct ThreeStageController<T: Tracker> {
     /// The tracker.
     pub tracker: T,
     /// Gains.
     pub gains: ThreeStageGains,
+    /// Behaviour while the tracker reports failure.
+    pub on_lost: OnLost,
     rho_0: f64,
     init: Option<(Rect, f64)>,
     prev_err: Option<f64>,
@@ -83,6 +102,7 @@ impl<T: Tracker> ThreeStageController<T> {
         Self {
             tracker,
             gains,
+            on_lost: OnLost::Retry,
             rho_0: scenario.start_distance,
             init: None,
             prev_err: None,
@@ -94,7 +114,13 @@ impl<T: Tracker> ThreeStageController<T> {
         }
     }
 
-    /// Whether the tracker has lost the target.
+    /// The same controller with another [`OnLost`] behaviour.
+    pub fn with_on_lost(mut self, on_lost: OnLost) -> Self {
+        self.on_lost = on_lost;
+        self
+    }
+
+    /// Whether the tracker's last answer was a failure (or it never initialised).
     pub fn is_lost(&self) -> bool {
         self.lost
     }
@@ -151,25 +177,32 @@ impl<T: Tracker> HighLevel for ThreeStageController<T> {
         }
     }
 
-    fn act(&mut self, env: &TrackingEnv) -> Vec<f32> {
+    fn act(&mut self, env: &TrackingEnv) -> Result<Vec<f32>> {
         // The first call sees the frame the tracker was initialised on.
-        if env.info().step == 0 || self.lost {
-            if self.lost {
+        if self.init.is_none() {
+            self.boxes.push(None);
+            return Ok(vec![0.0, 0.0]);
+        }
+        if env.info().step > 0 {
+            if self.lost && self.on_lost == OnLost::GiveUp {
                 self.boxes.push(None);
-                return vec![0.0, 0.0];
+                return Ok(vec![0.0, 0.0]);
             }
-        } else {
             match self.tracker.update(Self::view(env)) {
-                Some((r, _)) => self.boxes.push(Some(r)),
+                Some((r, _)) => {
+                    self.lost = false;
+                    self.boxes.push(Some(r));
+                }
                 None => {
                     self.lost = true;
+                    self.prev_err = None;
                     self.boxes.push(None);
-                    return vec![0.0, 0.0];
+                    return Ok(vec![0.0, 0.0]);
                 }
             }
         }
         let Some((r0, g0)) = self.init else {
-            return vec![0.0, 0.0];
+            return Ok(vec![0.0, 0.0]);
         };
         let r = self.boxes.last().copied().flatten().unwrap_or(r0);
         let g = self.gains;
@@ -188,9 +221,9 @@ impl<T: Tracker> HighLevel for ThreeStageController<T> {
             .unwrap_or_else(|| ((0.5 * cam.config.width as f64 - u) / cam.focal as f64).atan());
         let v_fb = g.kp_rho * err + g.kd_rho * rate;
         let v_yaw = g.kp_phi * phi;
-        vec![
+        Ok(vec![
             (v_fb / self.c_fb).clamp(-1.0, 1.0) as f32,
             (v_yaw / self.c_yaw).clamp(-1.0, 1.0) as f32,
-        ]
+        ])
     }
 }
