@@ -10,9 +10,11 @@
 //! - [`spaces`]: observation and action spaces;
 //! - [`oracle`]: the oracle controller;
 //! - [`rollout`]: episodes, metrics and recordings;
+//! - [`compare`]: Fig. 8, every controller under the four randomness conditions;
 //! - [`eval`]: the evaluation protocol (seed splits, batched episodes, intervals).
 
 pub mod baselines;
+pub mod compare;
 pub mod env;
 pub mod error;
 pub mod eval;

@@ -36,8 +36,11 @@ enum ControllerKind {
     Kcf,
     /// MIL tracker + high-level PID (three-stage baseline).
     Mil,
-    /// A trained network (`--model`), deterministic actions.
+    /// A network trained with the paper's method (`--model`, default the shipped
+    /// `models/learned.safetensors`), deterministic actions.
     Learned,
+    /// The teacher-student network (`--model`, default `models/distilled.safetensors`).
+    Distilled,
     /// Zero commands (hover in place): the floor a tracker has to beat.
     Hover,
 }
@@ -104,7 +107,8 @@ enum Command {
         /// episode into this folder.
         #[arg(long)]
         record: Option<PathBuf>,
-        /// Checkpoint of `--controller learned` (a `.safetensors` with its `.json`).
+        /// Checkpoint of `--controller learned` or `distilled` (a `.safetensors` with its
+        /// `.json`; default: the shipped model).
         #[arg(long)]
         model: Option<PathBuf>,
     },
@@ -137,6 +141,34 @@ enum Command {
         /// Continue from this checkpoint.
         #[arg(long)]
         resume: Option<PathBuf>,
+    },
+    /// Fig. 8: every controller on the same episodes of the unseen path under the four
+    /// randomness conditions (colours fixed or new every step, crossed with speed fixed
+    /// or new every step); writes `compare.md`, `compare.csv` and `compare.png`.
+    Compare {
+        /// The paper-method model (`learned`).
+        #[arg(long, default_value = tracking_bench::train::DEFAULT_MODEL)]
+        model: PathBuf,
+        /// The teacher-student model (`distilled`); skipped when the file is absent and
+        /// the controller was not asked for by name.
+        #[arg(long, default_value = tracking_bench::train::DISTILLED_MODEL)]
+        distilled: PathBuf,
+        /// Scenario (its speed must be the paper's `random` profile).
+        #[arg(long, default_value = "tracking-bench/scenarios/eval-25m.toml")]
+        scenario: PathBuf,
+        /// Controllers, comma-separated (learned, distilled, kcf, mil, oracle, hover).
+        #[arg(long, value_delimiter = ',', default_value = "learned,distilled,kcf,mil,oracle,hover")]
+        controllers: Vec<String>,
+        /// Episodes per condition and controller (the paper: 10).
+        #[arg(long, default_value_t = 10)]
+        episodes: usize,
+        /// First episode seed (default: the scenario's); episode k uses seed + k in every
+        /// condition and for every controller.
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Output folder.
+        #[arg(long, default_value = "out/compare")]
+        out: PathBuf,
     },
     /// Scores checkpoints on a seed split of a scenario (validation seeds to choose a
     /// checkpoint, test seeds to report it): a CSV row per checkpoint with 95% intervals
@@ -236,6 +268,127 @@ fn bar(n: u64, what: &str) -> ProgressBar {
     );
     b.set_message(what.to_string());
     b
+}
+
+fn compare_command(
+    model: &std::path::Path,
+    distilled: &std::path::Path,
+    scenario: &std::path::Path,
+    mut controllers: Vec<String>,
+    episodes: usize,
+    seed: Option<u64>,
+    out: &std::path::Path,
+) -> anyhow::Result<()> {
+    use tracking_bench::compare::{Condition, CompareRow, csv, markdown, plot, run_controller};
+    let base = Scenario::from_path(scenario)?;
+    let seed = seed.unwrap_or(base.seed);
+    if episodes == 0 {
+        bail!("--episodes must be at least 1");
+    }
+    let default_list = controllers.join(",") == "learned,distilled,kcf,mil,oracle,hover";
+    if default_list && !distilled.exists() {
+        controllers.retain(|c| c != "distilled");
+    }
+    for c in &controllers {
+        if !["learned", "distilled", "kcf", "mil", "oracle", "hover"].contains(&c.as_str()) {
+            bail!("unknown controller `{c}` (learned, distilled, kcf, mil, oracle, hover)");
+        }
+    }
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let load = |p: &std::path::Path| -> anyhow::Result<rl_policy::FastNet> {
+        Ok(rl_policy::FastNet::load(p)
+            .with_context(|| format!("loading {}", p.display()))?
+            .0)
+    };
+    let nets: Vec<(String, rl_policy::FastNet)> = controllers
+        .iter()
+        .filter_map(|c| match c.as_str() {
+            "learned" => Some((c.clone(), load(model))),
+            "distilled" => Some((c.clone(), load(distilled))),
+            _ => None,
+        })
+        .map(|(c, n)| n.map(|n| (c, n)))
+        .collect::<anyhow::Result<_>>()?;
+    let pb = bar((controllers.len() * 4 * episodes) as u64, "episodes");
+    let mut rows = Vec::new();
+    for cond in Condition::ALL {
+        let sc = cond.apply(&base)?;
+        for c in &controllers {
+            let eps = match c.as_str() {
+                "learned" | "distilled" => {
+                    let net = &nets.iter().find(|(n, _)| n == c).expect("loaded").1;
+                    let seeds: Vec<u64> = (0..episodes as u64).map(|k| seed + k).collect();
+                    let eps = tracking_bench::eval::evaluate(net, &sc, &seeds)?;
+                    pb.inc(episodes as u64);
+                    eps
+                }
+                other => {
+                    let mut ctrl: Box<dyn HighLevel> = match other {
+                        "kcf" => Box::new(ThreeStageController::new(
+                            Kcf::default(),
+                            &sc,
+                            ThreeStageGains::default(),
+                        )),
+                        "mil" => Box::new(ThreeStageController::new(
+                            Mil::default(),
+                            &sc,
+                            ThreeStageGains::default(),
+                        )),
+                        "oracle" => Box::new(Oracle::new(&sc, OracleGains::default())),
+                        _ => Box::new(tracking_bench::rollout::Hover {
+                            action_dim: sc.action.dim(),
+                        }),
+                    };
+                    run_controller(&sc, ctrl.as_mut(), seed, episodes, &mut || pb.inc(1))?
+                }
+            };
+            let row = CompareRow::of(c, cond, &eps);
+            pb.suspend(|| {
+                println!(
+                    "{} | {}: mean_steps={:.1} min={} max={} completion={:.2}",
+                    cond.label(),
+                    c,
+                    row.mean_steps,
+                    row.min_steps,
+                    row.max_steps,
+                    row.completion
+                )
+            });
+            rows.push(row);
+        }
+    }
+    pb.finish_and_clear();
+    let md = format!(
+        "Scenario `{}`, {} episodes per condition (seeds {}..{}), the same for every controller.\n\n{}",
+        base.name,
+        episodes,
+        seed,
+        seed + episodes as u64 - 1,
+        markdown(&rows)
+    );
+    let write = |name: &str, body: &str| -> anyhow::Result<()> {
+        let p = out.join(name);
+        std::fs::write(&p, body).with_context(|| format!("writing {}", p.display()))
+    };
+    write("compare.md", &md)?;
+    write("compare.csv", &csv(&rows))?;
+    plot(&rows, &controllers, &out.join("compare.png"))?;
+    println!("{md}");
+    println!("results: {}", out.display());
+    let mean = |c: &str| {
+        let v: Vec<f64> = rows
+            .iter()
+            .filter(|r| r.controller == c)
+            .map(|r| r.mean_steps)
+            .collect();
+        v.iter().sum::<f64>() / v.len().max(1) as f64
+    };
+    let line: Vec<String> = controllers
+        .iter()
+        .map(|c| format!("{c}={:.1}", mean(c)))
+        .collect();
+    println!("mean_steps {}", line.join(" "));
+    Ok(())
 }
 
 fn eval_command(
@@ -366,10 +519,22 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                     ThreeStageGains::default(),
                 )),
                 ControllerKind::Learned => {
-                    let Some(m) = &model else {
-                        bail!("--controller learned needs --model CHECKPOINT");
-                    };
-                    Box::new(LearnedController::load(m)?)
+                    let m = model
+                        .clone()
+                        .unwrap_or_else(|| PathBuf::from(tracking_bench::train::DEFAULT_MODEL));
+                    Box::new(
+                        LearnedController::load(&m)
+                            .with_context(|| format!("loading {}", m.display()))?,
+                    )
+                }
+                ControllerKind::Distilled => {
+                    let m = model
+                        .clone()
+                        .unwrap_or_else(|| PathBuf::from(tracking_bench::train::DISTILLED_MODEL));
+                    Box::new(
+                        LearnedController::load(&m)
+                            .with_context(|| format!("loading {}", m.display()))?,
+                    )
                 }
                 ControllerKind::Hover => Box::new(tracking_bench::rollout::Hover {
                     action_dim: match sc.action {
@@ -402,6 +567,15 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             println!("metrics: {}", out.display());
             println!("{}", summary.line());
         }
+        Command::Compare {
+            model,
+            distilled,
+            scenario,
+            controllers,
+            episodes,
+            seed,
+            out,
+        } => compare_command(&model, &distilled, &scenario, controllers, episodes, seed, &out)?,
         Command::Eval {
             run,
             checkpoints,

@@ -297,28 +297,17 @@ fn plot_top_down(path: &Path, rec: &Recording) -> Result<()> {
     draw().map_err(|e| out_err(path, e))
 }
 
-/// Registers DejaVu Sans for plot text once, when the system has it; plots lose their
-/// labels otherwise.
+/// The font plots draw their text with: DejaVu Sans, shipped in the crate
+/// (`assets/DejaVuSans.ttf`, under its licence in `assets/DejaVuSans-LICENSE.txt`), so a
+/// machine without system fonts still gets labelled plots.
+static DEJAVU_SANS: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
+
+/// Registers the shipped DejaVu Sans as plotters' `sans-serif` once; `false` only when
+/// plotters rejects it.
 pub fn register_font() -> bool {
     static FONT: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
     *FONT.get_or_init(|| {
-        for path in [
-            "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
-            "/usr/share/fonts/dejavu/DejaVuSans.ttf",
-        ] {
-            if let Ok(bytes) = std::fs::read(path) {
-                let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-                if plotters::style::register_font(
-                    "sans-serif",
-                    plotters::style::FontStyle::Normal,
-                    bytes,
-                )
-                .is_ok()
-                {
-                    return true;
-                }
-            }
-        }
-        false
+        plotters::style::register_font("sans-serif", plotters::style::FontStyle::Normal, DEJAVU_SANS)
+            .is_ok()
     })
 }

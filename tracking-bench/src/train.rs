@@ -339,6 +339,13 @@ pub fn plot_learning_curve(history: &[IterationMetrics], path: &Path) -> Result<
     Ok(())
 }
 
+/// The shipped paper-method model (`rollout --controller learned`, `compare`), relative to
+/// the repository root.
+pub const DEFAULT_MODEL: &str = "models/learned.safetensors";
+
+/// The shipped teacher-student model (`--controller distilled`).
+pub const DISTILLED_MODEL: &str = "models/distilled.safetensors";
+
 /// A trained network flying the task: deterministic actions (the Gaussian mean) on the
 /// last three frames.
 #[derive(Debug)]
