@@ -91,4 +91,109 @@ fn the_shipped_configs_parse_and_differ_only_where_documented() {
     let mut same = fast_lr;
     same.ppo.learning_rate = chunked.ppo.learning_rate;
     assert_eq!(format!("{same:?}"), format!("{chunked:?}"));
+    let mastery = load("mastery.toml");
+    assert_eq!(mastery.ppo.dep_channels, ppo_aux::DepChannels::First);
+    assert_eq!((mastery.num_envs, mastery.ppo.num_steps), (8, 512));
+    let d = tracking_bench::train::DistillRunConfig::from_path(&PathBuf::from(format!(
+        "{root}/configs/distill.toml"
+    )))
+    .unwrap();
+    assert_eq!(d.network.action_dim, 2);
+}
+
+fn short_scenario(dir: &std::path::Path, steps: u32) -> PathBuf {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let sc = std::fs::read_to_string(format!("{root}/scenarios/train.toml"))
+        .unwrap()
+        .replace("step_limit = 2000", &format!("step_limit = {steps}"));
+    let p = dir.join("short.toml");
+    std::fs::write(&p, sc).unwrap();
+    p
+}
+
+/// `--resume` with changed settings is refused with the differing field named; a longer
+/// `total_iterations` is applied.
+#[test]
+fn resume_refuses_a_changed_config_and_applies_a_new_length() {
+    let dir = tmp("resume-cfg");
+    let sc_path = short_scenario(&dir, 12);
+    let cfg_text = format!(
+        "scenario = {:?}\nnum_envs = 2\nthreads = 1\n[ppo]\nnum_steps = 8\nminibatch_size = 8\nupdate_epochs = 1\ncheckpoint_every = 1\ntotal_iterations = 1\nseed = 5\n",
+        sc_path.display().to_string()
+    );
+    let cfg_path = dir.join("c.toml");
+    std::fs::write(&cfg_path, &cfg_text).unwrap();
+    let cfg = TrainConfig::from_path(&cfg_path).unwrap();
+    let out = dir.join("run");
+    train(&cfg, &out, None, false).unwrap();
+    let ckpt = ppo_aux::run::checkpoint_path(&out, 1);
+    let mut changed = cfg.clone();
+    changed.ppo.learning_rate = 1e-3;
+    let err = train(&changed, &out, Some(&ckpt), false).unwrap_err().to_string();
+    assert!(err.contains("learning_rate"), "{err}");
+    let mut longer = cfg.clone();
+    longer.ppo.total_iterations = 2;
+    let ran = train(&longer, &out, Some(&ckpt), false).unwrap();
+    assert_eq!(ran.len(), 1);
+    std::fs::remove_dir_all(dir).ok();
+}
+
+/// A short distillation run learns from the oracle's labels, checkpoints, and a resumed
+/// run ends with the same weights as an uninterrupted one.
+#[test]
+fn distillation_runs_checkpoints_and_resumes_exactly() {
+    use tracking_bench::train::{DistillRunConfig, distill};
+    let dir = tmp("distill");
+    let sc_path = short_scenario(&dir, 40);
+    let cfg_text = format!(
+        "scenario = {:?}\nnum_envs = 2\nthreads = 1\n[distill]\nnum_steps = 16\nminibatch_size = 16\nchunk_len = 8\nupdate_epochs = 1\ncheckpoint_every = 1\ntotal_iterations = 2\nseed = 3\n",
+        sc_path.display().to_string()
+    );
+    let cfg_path = dir.join("d.toml");
+    std::fs::write(&cfg_path, &cfg_text).unwrap();
+    let cfg = DistillRunConfig::from_path(&cfg_path).unwrap();
+    let whole = distill(&cfg, &dir.join("whole"), None, false).unwrap();
+    assert_eq!(whole.len(), 2);
+    assert!(whole.iter().all(|m| m.policy_loss.is_finite() && m.policy_loss > 0.0));
+    assert!(whole.iter().all(|m| m.beta.is_some() && m.seg_loss > 0.0));
+    let mut one = cfg.clone();
+    one.distill.total_iterations = 1;
+    let part = dir.join("part");
+    distill(&one, &part, None, false).unwrap();
+    distill(&cfg, &part, Some(&ppo_aux::run::checkpoint_path(&part, 1)), false).unwrap();
+    let a = std::fs::read(ppo_aux::run::checkpoint_path(&dir.join("whole"), 2)).unwrap();
+    let b = std::fs::read(ppo_aux::run::checkpoint_path(&part, 2)).unwrap();
+    assert!(a == b, "resumed distillation differs from the uninterrupted run");
+    // A distilled checkpoint initialises PPO (`train --init`).
+    let ppo_text = format!(
+        "scenario = {:?}\nnum_envs = 2\nthreads = 1\n[ppo]\nnum_steps = 8\nminibatch_size = 8\nupdate_epochs = 1\ncheckpoint_every = 1\ntotal_iterations = 1\nseed = 5\n",
+        sc_path.display().to_string()
+    );
+    let ppo_path = dir.join("p.toml");
+    std::fs::write(&ppo_path, &ppo_text).unwrap();
+    let ppo = TrainConfig::from_path(&ppo_path).unwrap();
+    let init = ppo_aux::run::checkpoint_path(&part, 2);
+    tracking_bench::train::train_from(&ppo, &dir.join("ft"), None, Some(&init), false).unwrap();
+    std::fs::remove_dir_all(dir).ok();
+}
+
+/// Batched evaluation flies the same episodes as one controller per episode.
+#[test]
+fn batched_evaluation_matches_single_episodes() {
+    let dir = tmp("eval");
+    let sc_path = short_scenario(&dir, 60);
+    let sc = tracking_bench::Scenario::from_path(&sc_path).unwrap();
+    let root = env!("CARGO_MANIFEST_DIR");
+    let model = PathBuf::from(format!("{root}/../models/learned.safetensors"));
+    let (net, _) = rl_policy::FastNet::load(&model).unwrap();
+    let seeds = [7u64, 8, 9];
+    let batched = tracking_bench::eval::evaluate(&net, &sc, &seeds).unwrap();
+    let mut env = tracking_bench::TrackingEnv::new(sc.clone()).unwrap();
+    for (k, &s) in seeds.iter().enumerate() {
+        let mut ctrl = LearnedController::load(&model).unwrap();
+        let one = run_episode(&mut env, &mut ctrl, k, s, None).unwrap();
+        assert_eq!(one.steps, batched[k].steps, "seed {s}");
+        assert!((one.episode_return - batched[k].episode_return).abs() < 1e-3);
+    }
+    std::fs::remove_dir_all(dir).ok();
 }
