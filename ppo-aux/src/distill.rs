@@ -150,7 +150,10 @@ impl DistillConfig {
         if let Some(g) = self.max_grad_norm
             && !(g.is_finite() && g > 0.0)
         {
-            return Err(bad("max_grad_norm", format!("must be finite and > 0, got {g}")));
+            return Err(bad(
+                "max_grad_norm",
+                format!("must be finite and > 0, got {g}"),
+            ));
         }
         for (field, v) in [
             ("num_steps", self.num_steps),
@@ -194,6 +197,9 @@ struct Rollout {
     values: Vec<f32>,
     returns: Vec<f32>,
 }
+
+/// A rollout, its finished episodes' (return, length), and the environment seconds.
+type Collected = (Rollout, Vec<(f64, usize)>, f64);
 
 /// What a distillation checkpoint holds beside the tensors (`extra.distill`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -274,10 +280,7 @@ impl<P: Policy> DistillTrainer<P> {
         if want != state.config {
             return Err(Error::ResumeConfig {
                 path: path.display().to_string(),
-                fields: vec![format!(
-                    "checkpoint {:?}, config {:?}",
-                    state.config, want
-                )],
+                fields: vec![format!("checkpoint {:?}, config {:?}", state.config, want)],
             });
         }
         let tensors = read_tensors(path, policy.device())?;
@@ -291,7 +294,9 @@ impl<P: Policy> DistillTrainer<P> {
         Ok(t)
     }
 
-    fn collect(&mut self, env: &mut dyn VecEnv) -> Result<(Rollout, Vec<(f64, usize)>, f64)> {
+    /// Flies one rollout; returns it, the finished episodes' (return, length) and the
+    /// seconds spent stepping the environments.
+    fn collect(&mut self, env: &mut dyn VecEnv) -> Result<Collected> {
         let spec = env.spec();
         let n = env.num_envs();
         let (ol, ml, dl, ad) = (
@@ -331,7 +336,12 @@ impl<P: Policy> DistillTrainer<P> {
             r.mid[row * dl..(row + n) * dl].copy_from_slice(&cur.mid);
             env.expert_actions(&mut expert)?;
             r.expert[row * ad..(row + n) * ad].copy_from_slice(&expert);
-            let obs = rl_policy::obs_to_tensor(&cur.obs, n, self.policy.input_shape(), self.policy.device())?;
+            let obs = rl_policy::obs_to_tensor(
+                &cur.obs,
+                n,
+                self.policy.input_shape(),
+                self.policy.device(),
+            )?;
             let out = self.policy.forward(&obs, BnMode::Eval)?;
             let mean: Vec<f32> = out.mean.flatten_all()?.to_vec1()?;
             let value: Vec<f32> = out.value.to_vec1()?;
@@ -343,10 +353,10 @@ impl<P: Policy> DistillTrainer<P> {
             }
             r.values[row..row + n].copy_from_slice(&value);
             if t > 0 {
-                for i in 0..n {
+                for (i, &v) in value.iter().enumerate() {
                     let prev = (t - 1) * n + i;
                     if !ended[prev] {
-                        next_values[prev] = value[i];
+                        next_values[prev] = v;
                     }
                 }
             }
@@ -385,13 +395,20 @@ impl<P: Policy> DistillTrainer<P> {
                 }
             }
             // Truncated episodes bootstrap from their final observation.
-            let trunc: Vec<usize> = (0..n).filter(|&i| st.truncated[i] && !st.terminated[i]).collect();
+            let trunc: Vec<usize> = (0..n)
+                .filter(|&i| st.truncated[i] && !st.terminated[i])
+                .collect();
             if !trunc.is_empty() {
                 let mut bytes = Vec::with_capacity(trunc.len() * ol);
                 for &i in &trunc {
                     bytes.extend_from_slice(&st.final_obs[i * ol..(i + 1) * ol]);
                 }
-                let t = rl_policy::obs_to_tensor(&bytes, trunc.len(), self.policy.input_shape(), self.policy.device())?;
+                let t = rl_policy::obs_to_tensor(
+                    &bytes,
+                    trunc.len(),
+                    self.policy.input_shape(),
+                    self.policy.device(),
+                )?;
                 let v: Vec<f32> = self.policy.forward(&t, BnMode::Eval)?.value.to_vec1()?;
                 for (k, &i) in trunc.iter().enumerate() {
                     next_values[row + i] = v[k];
@@ -401,7 +418,8 @@ impl<P: Policy> DistillTrainer<P> {
             cur.masks.copy_from_slice(st.masks);
             cur.mid.copy_from_slice(st.log_motion_in_depth);
         }
-        let obs = rl_policy::obs_to_tensor(&cur.obs, n, self.policy.input_shape(), self.policy.device())?;
+        let obs =
+            rl_policy::obs_to_tensor(&cur.obs, n, self.policy.input_shape(), self.policy.device())?;
         let v: Vec<f32> = self.policy.forward(&obs, BnMode::Eval)?.value.to_vec1()?;
         for (i, &vi) in v.iter().enumerate() {
             let last = (t_len - 1) * n + i;
@@ -410,7 +428,8 @@ impl<P: Policy> DistillTrainer<P> {
             }
         }
         let col = |v: &[f32], i: usize| -> Vec<f32> { (0..t_len).map(|t| v[t * n + i]).collect() };
-        let colb = |v: &[bool], i: usize| -> Vec<bool> { (0..t_len).map(|t| v[t * n + i]).collect() };
+        let colb =
+            |v: &[bool], i: usize| -> Vec<bool> { (0..t_len).map(|t| v[t * n + i]).collect() };
         for i in 0..n {
             // lambda = 1: the discounted return of the flown actions, bootstrapped at cuts.
             let (_, ret) = crate::gae::gae(
@@ -422,8 +441,8 @@ impl<P: Policy> DistillTrainer<P> {
                 self.config.gamma,
                 1.0,
             );
-            for t in 0..t_len {
-                r.returns[t * n + i] = ret[t];
+            for (t, &rt) in ret.iter().enumerate() {
+                r.returns[t * n + i] = rt;
             }
         }
         self.global_step += rows as u64;
@@ -572,8 +591,13 @@ impl<P: Policy> Trainer for DistillTrainer<P> {
         {
             return Err(Error::Shape(format!(
                 "environment observations {}x{}x{}x{} with {} actions; the policy wants {:?} and {}",
-                spec.frames, spec.channels, spec.height, spec.width, spec.action_dim,
-                (f, c, h, w), self.policy.action_dim()
+                spec.frames,
+                spec.channels,
+                spec.height,
+                spec.width,
+                spec.action_dim,
+                (f, c, h, w),
+                self.policy.action_dim()
             )));
         }
         if self.iteration.is_multiple_of(self.config.checkpoint_every) || self.cur.is_none() {

@@ -89,7 +89,11 @@ pub struct IterationMetrics {
     #[serde(rename = "diag/term_grad_norms", default)]
     pub term_grad_norms: Option<[f64; 4]>,
     /// Distillation only: the probability of executing the teacher's action.
-    #[serde(rename = "distill/beta", default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        rename = "distill/beta",
+        default,
+        skip_serializing_if = "Option::is_none"
+    )]
     pub beta: Option<f64>,
 }
 

@@ -391,9 +391,15 @@ impl<P: Policy> PpoTrainer<P> {
                     for (k, slot) in norms.iter_mut().enumerate() {
                         let ev = self.policy.evaluate(&batch.obs, &batch.actions, bn)?;
                         let terms = LossTerms::new(&ev, &batch, &old_lp_t, cfg)?;
-                        let t = [Some(&terms.pg), Some(&terms.vf), terms.seg.as_ref(), terms.dep.as_ref()][k];
+                        let t = [
+                            Some(&terms.pg),
+                            Some(&terms.vf),
+                            terms.seg.as_ref(),
+                            terms.dep.as_ref(),
+                        ][k];
                         if let Some(t) = t {
-                            *slot = crate::optim::grad_norm(&t.backward()?, self.policy.named_vars())?;
+                            *slot =
+                                crate::optim::grad_norm(&t.backward()?, self.policy.named_vars())?;
                         }
                     }
                     self.policy.load_state(&saved)?;
@@ -408,8 +414,13 @@ impl<P: Policy> PpoTrainer<P> {
                 }
                 m.w_sq += terms.w_sq;
                 m.label_sq += terms.label_sq;
-                let (pg, vl, ent, seg_v, dep_v) =
-                    (terms.pg_loss, terms.value_loss, terms.entropy, terms.seg_v, terms.dep_v);
+                let (pg, vl, ent, seg_v, dep_v) = (
+                    terms.pg_loss,
+                    terms.value_loss,
+                    terms.entropy,
+                    terms.seg_v,
+                    terms.dep_v,
+                );
                 let total_v = total.to_scalar::<f32>()?;
                 if !total_v.is_finite() {
                     return Err(Error::NonFinite {
@@ -537,7 +548,12 @@ struct LossTerms {
 }
 
 impl LossTerms {
-    fn new(ev: &rl_policy::Evaluation, batch: &Minibatch, old_lp: &Tensor, cfg: &PpoConfig) -> Result<Self> {
+    fn new(
+        ev: &rl_policy::Evaluation,
+        batch: &Minibatch,
+        old_lp: &Tensor,
+        cfg: &PpoConfig,
+    ) -> Result<Self> {
         let dev = ev.log_prob.device();
         let b = batch.adv.len();
         let pg = clipped_surrogate(
@@ -603,7 +619,12 @@ struct Minibatch {
 }
 
 impl Minibatch {
-    fn gather(buf: &RolloutBuffer, rows: &[usize], policy: &impl Policy, labels: bool) -> Result<Self> {
+    fn gather(
+        buf: &RolloutBuffer,
+        rows: &[usize],
+        policy: &impl Policy,
+        labels: bool,
+    ) -> Result<Self> {
         let spec = buf.spec;
         let shape = policy.input_shape();
         let dev = policy.device();

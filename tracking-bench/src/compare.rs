@@ -47,8 +47,16 @@ impl Condition {
     pub fn label(&self) -> String {
         format!(
             "colours {}, speed {}",
-            if self.colours_per_step { "random" } else { "fixed" },
-            if self.speed_per_step { "random" } else { "fixed" }
+            if self.colours_per_step {
+                "random"
+            } else {
+                "fixed"
+            },
+            if self.speed_per_step {
+                "random"
+            } else {
+                "fixed"
+            }
         )
     }
 
@@ -151,8 +159,16 @@ pub fn csv(rows: &[CompareRow]) -> String {
         s.push_str(&format!(
             "{},{},{},{},{:.1},{},{},{:.3},{:.4},{:.4},{:.4}\n",
             r.controller,
-            if r.condition.colours_per_step { "random" } else { "fixed" },
-            if r.condition.speed_per_step { "random" } else { "fixed" },
+            if r.condition.colours_per_step {
+                "random"
+            } else {
+                "fixed"
+            },
+            if r.condition.speed_per_step {
+                "random"
+            } else {
+                "fixed"
+            },
             r.episodes,
             r.mean_steps,
             r.min_steps,
@@ -205,7 +221,10 @@ pub fn plot(rows: &[CompareRow], controllers: &[String], path: &Path) -> Result<
     builder.margin(15);
     if text {
         builder
-            .caption("steps tracked (bars: mean, whiskers: min-max)", ("sans-serif", 20))
+            .caption(
+                "steps tracked (bars: mean, whiskers: min-max)",
+                ("sans-serif", 20),
+            )
             .x_label_area_size(40)
             .y_label_area_size(60);
     }
@@ -267,7 +286,9 @@ pub fn plot(rows: &[CompareRow], controllers: &[String], path: &Path) -> Result<
                 )))
                 .map_err(|e| out_err(&e))?
                 .label(name.as_str())
-                .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 10, y + 5)], colour.filled()));
+                .legend(move |(x, y)| {
+                    Rectangle::new([(x, y - 5), (x + 10, y + 5)], colour.filled())
+                });
         }
     }
     if text {
@@ -296,7 +317,7 @@ mod tests {
         let random = Condition::ALL[3].apply(&sc).unwrap();
         assert_eq!(random.walker.appearance, Appearance::RandomPerStep);
         assert!(matches!(random.walker.speed, SpeedProfile::Random { max } if max == 0.5));
-        let mut constant = sc.clone();
+        let mut constant = sc;
         constant.walker.speed = SpeedProfile::Constant { speed: 0.3 };
         assert!(Condition::ALL[0].apply(&constant).is_err());
     }

@@ -176,7 +176,9 @@ fn evaluate_block(
     let mut obs = Vec::new();
     let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
     loop {
-        let active: Vec<usize> = (0..live.len()).filter(|&i| live[i].done.is_none()).collect();
+        let active: Vec<usize> = (0..live.len())
+            .filter(|&i| live[i].done.is_none())
+            .collect();
         if active.is_empty() {
             break;
         }
@@ -385,6 +387,11 @@ pub fn run_checkpoints(run: &Path) -> Vec<PathBuf> {
     v
 }
 
+/// An x coordinate of an evaluation row.
+type XAxis = fn(&EvalRow) -> f64;
+/// A value of an evaluation row with its interval (value, low, high).
+type YBand = fn(&EvalRow) -> (f64, f64, f64);
+
 /// Draws the evaluation curve: mean steps tracked (with its 95% band) and completion rate
 /// against wall-clock hours and against environment steps.
 pub fn plot_eval_curve(rows: &[EvalRow], path: &Path) -> Result<()> {
@@ -398,14 +405,18 @@ pub fn plot_eval_curve(rows: &[EvalRow], path: &Path) -> Result<()> {
     let root = BitMapBackend::new(path, (1000, 700)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| out_err(&e))?;
     let panels = root.split_evenly((2, 2));
-    let xs: [(&str, fn(&EvalRow) -> f64); 2] = [
+    let xs: [(&str, XAxis); 2] = [
         ("wall-clock (h)", |r| r.wall_s / 3600.0),
         ("env steps", |r| r.global_step as f64),
     ];
-    let ys: [(&str, fn(&EvalRow) -> (f64, f64, f64)); 2] = [
+    let ys: [(&str, YBand); 2] = [
         ("mean steps tracked (95% CI)", |r| {
             let s = &r.summary;
-            (s.mean_steps, s.mean_steps - s.steps_ci95, s.mean_steps + s.steps_ci95)
+            (
+                s.mean_steps,
+                s.mean_steps - s.steps_ci95,
+                s.mean_steps + s.steps_ci95,
+            )
         }),
         ("completion rate (95% CI)", |r| {
             let s = &r.summary;
@@ -451,7 +462,10 @@ pub fn plot_eval_curve(rows: &[EvalRow], path: &Path) -> Result<()> {
             .draw_series(LineSeries::new(pts.iter().map(|p| (p.0, p.1.0)), &BLUE))
             .map_err(|e| out_err(&e))?;
         chart
-            .draw_series(pts.iter().map(|p| Circle::new((p.0, p.1.0), 3, BLUE.filled())))
+            .draw_series(
+                pts.iter()
+                    .map(|p| Circle::new((p.0, p.1.0), 3, BLUE.filled())),
+            )
             .map_err(|e| out_err(&e))?;
     }
     root.present().map_err(|e| out_err(&e))?;
@@ -466,7 +480,10 @@ mod tests {
     fn wilson_interval_by_hand() {
         // 8 of 10: centre (0.8 + 0.192) / 1.384 = 0.7168, half 0.1998 (textbook values).
         let (lo, hi) = wilson(8.0, 10.0);
-        assert!((lo - 0.4902).abs() < 1e-3 && (hi - 0.9433).abs() < 1e-3, "{lo} {hi}");
+        assert!(
+            (lo - 0.4902).abs() < 1e-3 && (hi - 0.9433).abs() < 1e-3,
+            "{lo} {hi}"
+        );
         let (lo, hi) = wilson(0.0, 50.0);
         assert!(lo == 0.0 && (hi - 0.0714).abs() < 1e-3, "{hi}");
     }

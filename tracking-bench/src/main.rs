@@ -157,7 +157,11 @@ enum Command {
         #[arg(long, default_value = "tracking-bench/scenarios/eval-25m.toml")]
         scenario: PathBuf,
         /// Controllers, comma-separated (learned, distilled, kcf, mil, oracle, hover).
-        #[arg(long, value_delimiter = ',', default_value = "learned,distilled,kcf,mil,oracle,hover")]
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "learned,distilled,kcf,mil,oracle,hover"
+        )]
         controllers: Vec<String>,
         /// Episodes per condition and controller (the paper: 10).
         #[arg(long, default_value_t = 10)]
@@ -279,7 +283,7 @@ fn compare_command(
     seed: Option<u64>,
     out: &std::path::Path,
 ) -> anyhow::Result<()> {
-    use tracking_bench::compare::{Condition, CompareRow, csv, markdown, plot, run_controller};
+    use tracking_bench::compare::{CompareRow, Condition, csv, markdown, plot, run_controller};
     let base = Scenario::from_path(scenario)?;
     let seed = seed.unwrap_or(base.seed);
     if episodes == 0 {
@@ -392,8 +396,8 @@ fn compare_command(
 }
 
 fn eval_command(
-    run: Option<PathBuf>,
-    checkpoints: Vec<PathBuf>,
+    run: Option<&PathBuf>,
+    checkpoints: &[PathBuf],
     scenario: &std::path::Path,
     split: tracking_bench::eval::Split,
     episodes: usize,
@@ -411,7 +415,7 @@ fn eval_command(
     }
     let sc = Scenario::from_path(scenario)?;
     let csv = out.unwrap_or_else(|| {
-        run.clone()
+        run.cloned()
             .unwrap_or_else(|| PathBuf::from("out/eval"))
             .join(format!("eval-{}-{}.csv", sc.name, split.name()))
     });
@@ -422,7 +426,7 @@ fn eval_command(
     let mut rows = read_csv(&csv)?;
     let mut last_iteration = None;
     loop {
-        let mut todo = checkpoints.clone();
+        let mut todo = checkpoints.to_vec();
         if let Some(r) = &run {
             todo.extend(run_checkpoints(r));
         }
@@ -463,14 +467,11 @@ fn eval_command(
         std::thread::sleep(std::time::Duration::from_secs(20));
     }
     println!("csv: {} png: {}", csv.display(), png.display());
-    if let Some(best) = rows
-        .iter()
-        .max_by(|a, b| {
-            (a.summary.completion, a.summary.mean_steps)
-                .partial_cmp(&(b.summary.completion, b.summary.mean_steps))
-                .unwrap_or(std::cmp::Ordering::Equal)
-        })
-    {
+    if let Some(best) = rows.iter().max_by(|a, b| {
+        (a.summary.completion, a.summary.mean_steps)
+            .partial_cmp(&(b.summary.completion, b.summary.mean_steps))
+            .unwrap_or(std::cmp::Ordering::Equal)
+    }) {
         println!(
             "checkpoints={} best={} best_iteration={} {}",
             rows.len(),
@@ -520,7 +521,6 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 )),
                 ControllerKind::Learned => {
                     let m = model
-                        .clone()
                         .unwrap_or_else(|| PathBuf::from(tracking_bench::train::DEFAULT_MODEL));
                     Box::new(
                         LearnedController::load(&m)
@@ -529,7 +529,6 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 }
                 ControllerKind::Distilled => {
                     let m = model
-                        .clone()
                         .unwrap_or_else(|| PathBuf::from(tracking_bench::train::DISTILLED_MODEL));
                     Box::new(
                         LearnedController::load(&m)
@@ -575,7 +574,15 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             episodes,
             seed,
             out,
-        } => compare_command(&model, &distilled, &scenario, controllers, episodes, seed, &out)?,
+        } => compare_command(
+            &model,
+            &distilled,
+            &scenario,
+            controllers,
+            episodes,
+            seed,
+            &out,
+        )?,
         Command::Eval {
             run,
             checkpoints,
@@ -584,7 +591,15 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             episodes,
             watch,
             out,
-        } => eval_command(run, checkpoints, &scenario, split, episodes, watch, out)?,
+        } => eval_command(
+            run.as_ref(),
+            &checkpoints,
+            &scenario,
+            split,
+            episodes,
+            watch,
+            out,
+        )?,
         Command::Track {
             tracker: kind,
             frames,

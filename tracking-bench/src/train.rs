@@ -156,7 +156,14 @@ pub fn distill(
     };
     trainer.config.total_iterations = cfg.distill.total_iterations;
     let every = trainer.config.checkpoint_every;
-    run_loop(&mut trainer, &mut env, out, every, cfg.distill.total_iterations, progress)
+    run_loop(
+        &mut trainer,
+        &mut env,
+        out,
+        every,
+        cfg.distill.total_iterations,
+        progress,
+    )
 }
 
 fn run_loop(
@@ -253,7 +260,14 @@ fn train_with<P: Policy>(
     };
     trainer.config.total_iterations = cfg.ppo.total_iterations;
     let every = trainer.config.checkpoint_every;
-    run_loop(&mut trainer, &mut env, out, every, cfg.ppo.total_iterations, progress)
+    run_loop(
+        &mut trainer,
+        &mut env,
+        out,
+        every,
+        cfg.ppo.total_iterations,
+        progress,
+    )
 }
 
 /// One panel of the learning curve: title, x label, points.

@@ -203,7 +203,14 @@ fn the_three_stage_controller_retries_a_lost_tracker_by_default_and_can_give_up(
         "retry did not recover: {:?}",
         &retry_boxes[hide.end..hide.end + 5]
     );
-    assert!(give_boxes[first_lost(&give_boxes)..].iter().all(|b| b.is_none()));
+    assert!(
+        give_boxes[first_lost(&give_boxes)..]
+            .iter()
+            .all(|b| b.is_none())
+    );
     assert_eq!(give_calls, first_lost(&give_boxes));
-    assert!(retry_steps >= give_steps, "retry {retry_steps} vs give up {give_steps}");
+    assert!(
+        retry_steps >= give_steps,
+        "retry {retry_steps} vs give up {give_steps}"
+    );
 }

@@ -8,7 +8,10 @@ use tracking_bench::{Scenario, TrackingVecEnv};
 
 fn scenario() -> Scenario {
     let root = env!("CARGO_MANIFEST_DIR");
-    Scenario::from_path(std::path::Path::new(&format!("{root}/scenarios/train.toml"))).unwrap()
+    Scenario::from_path(std::path::Path::new(&format!(
+        "{root}/scenarios/train.toml"
+    )))
+    .unwrap()
 }
 
 fn ratio_on_first_minibatch(bn_train: bool, chunk_len: usize) -> f32 {
@@ -40,8 +43,14 @@ fn ratio_on_first_minibatch(bn_train: bool, chunk_len: usize) -> f32 {
 fn the_first_minibatch_ratio_is_one_under_both_batch_norm_options() {
     for chunk in [1, 32] {
         let eval = ratio_on_first_minibatch(false, chunk);
-        assert!(eval < 1e-5, "eval-mode update, chunk {chunk}: |log r| up to {eval}");
+        assert!(
+            eval < 1e-5,
+            "eval-mode update, chunk {chunk}: |log r| up to {eval}"
+        );
         let train = ratio_on_first_minibatch(true, chunk);
-        assert!(train < 1e-5, "train-mode update, chunk {chunk}: |log r| up to {train}");
+        assert!(
+            train < 1e-5,
+            "train-mode update, chunk {chunk}: |log r| up to {train}"
+        );
     }
 }

@@ -129,9 +129,11 @@ fn resume_refuses_a_changed_config_and_applies_a_new_length() {
     let ckpt = ppo_aux::run::checkpoint_path(&out, 1);
     let mut changed = cfg.clone();
     changed.ppo.learning_rate = 1e-3;
-    let err = train(&changed, &out, Some(&ckpt), false).unwrap_err().to_string();
+    let err = train(&changed, &out, Some(&ckpt), false)
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("learning_rate"), "{err}");
-    let mut longer = cfg.clone();
+    let mut longer = cfg;
     longer.ppo.total_iterations = 2;
     let ran = train(&longer, &out, Some(&ckpt), false).unwrap();
     assert_eq!(ran.len(), 1);
@@ -154,16 +156,29 @@ fn distillation_runs_checkpoints_and_resumes_exactly() {
     let cfg = DistillRunConfig::from_path(&cfg_path).unwrap();
     let whole = distill(&cfg, &dir.join("whole"), None, false).unwrap();
     assert_eq!(whole.len(), 2);
-    assert!(whole.iter().all(|m| m.policy_loss.is_finite() && m.policy_loss > 0.0));
+    assert!(
+        whole
+            .iter()
+            .all(|m| m.policy_loss.is_finite() && m.policy_loss > 0.0)
+    );
     assert!(whole.iter().all(|m| m.beta.is_some() && m.seg_loss > 0.0));
     let mut one = cfg.clone();
     one.distill.total_iterations = 1;
     let part = dir.join("part");
     distill(&one, &part, None, false).unwrap();
-    distill(&cfg, &part, Some(&ppo_aux::run::checkpoint_path(&part, 1)), false).unwrap();
+    distill(
+        &cfg,
+        &part,
+        Some(&ppo_aux::run::checkpoint_path(&part, 1)),
+        false,
+    )
+    .unwrap();
     let a = std::fs::read(ppo_aux::run::checkpoint_path(&dir.join("whole"), 2)).unwrap();
     let b = std::fs::read(ppo_aux::run::checkpoint_path(&part, 2)).unwrap();
-    assert!(a == b, "resumed distillation differs from the uninterrupted run");
+    assert!(
+        a == b,
+        "resumed distillation differs from the uninterrupted run"
+    );
     // A distilled checkpoint initialises PPO (`train --init`).
     let ppo_text = format!(
         "scenario = {:?}\nnum_envs = 2\nthreads = 1\n[ppo]\nnum_steps = 8\nminibatch_size = 8\nupdate_epochs = 1\ncheckpoint_every = 1\ntotal_iterations = 1\nseed = 5\n",
@@ -188,7 +203,7 @@ fn batched_evaluation_matches_single_episodes() {
     let (net, _) = rl_policy::FastNet::load(&model).unwrap();
     let seeds = [7u64, 8, 9];
     let batched = tracking_bench::eval::evaluate(&net, &sc, &seeds).unwrap();
-    let mut env = tracking_bench::TrackingEnv::new(sc.clone()).unwrap();
+    let mut env = tracking_bench::TrackingEnv::new(sc).unwrap();
     for (k, &s) in seeds.iter().enumerate() {
         let mut ctrl = LearnedController::load(&model).unwrap();
         let one = run_episode(&mut env, &mut ctrl, k, s, None).unwrap();
