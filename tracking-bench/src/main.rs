@@ -174,6 +174,16 @@ enum Command {
         #[arg(long, default_value = "out/compare")]
         out: PathBuf,
     },
+    /// Redraws a run's learning curve (with the update's diagnostics) from its
+    /// `metrics.jsonl`, without training.
+    Curve {
+        /// The run folder (or a folder holding a copied `metrics.jsonl`).
+        #[arg(long)]
+        run: PathBuf,
+        /// The PNG (default `<run>/learning_curve.png`).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Scores checkpoints on a seed split of a scenario (validation seeds to choose a
     /// checkpoint, test seeds to report it): a CSV row per checkpoint with 95% intervals
     /// and an evaluation-curve PNG against wall-clock and env steps.
@@ -583,6 +593,12 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             seed,
             &out,
         )?,
+        Command::Curve { run, out } => {
+            let history = ppo_aux::metrics::read_jsonl(&run.join("metrics.jsonl"))?;
+            let png = out.unwrap_or_else(|| run.join("learning_curve.png"));
+            tracking_bench::train::plot_learning_curve(&history, &png)?;
+            println!("iterations={} png={}", history.len(), png.display());
+        }
         Command::Eval {
             run,
             checkpoints,

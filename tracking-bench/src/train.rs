@@ -273,7 +273,9 @@ fn train_with<P: Policy>(
 /// One panel of the learning curve: title, x label, points.
 type Panel<'a> = (&'a str, &'a str, Vec<(f64, f64)>);
 
-/// Draws episodic return and length against environment steps and wall-clock time.
+/// Draws episodic return and length against environment steps and wall-clock time, and
+/// the update's diagnostics (KL, clip fraction, sigma, entropy, explained variance, every
+/// loss term, the per-term gradient norms when logged) against environment steps.
 pub fn plot_learning_curve(history: &[IterationMetrics], path: &Path) -> Result<()> {
     // Without a font on the machine the panels are drawn without text.
     let text = crate::rollout::register_font();
@@ -281,38 +283,37 @@ pub fn plot_learning_curve(history: &[IterationMetrics], path: &Path) -> Result<
         path: path.display().to_string(),
         message: e.to_string(),
     };
-    let root = BitMapBackend::new(path, (1000, 700)).into_drawing_area();
+    let root = BitMapBackend::new(path, (1400, 1050)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| out_err(&e))?;
-    let panels = root.split_evenly((2, 2));
+    let panels = root.split_evenly((4, 4));
     let pts = |f: &dyn Fn(&IterationMetrics) -> Option<f64>,
                x: &dyn Fn(&IterationMetrics) -> f64|
      -> Vec<(f64, f64)> {
         history
             .iter()
-            .filter_map(|m| f(m).map(|y| (x(m), y)))
+            .filter_map(|m| f(m).filter(|v| v.is_finite()).map(|y| (x(m), y)))
             .collect()
     };
-    let series: [Panel<'_>; 4] = [
-        (
-            "episodic return",
-            "env steps",
-            pts(&|m| m.episodic_return, &|m| m.global_step as f64),
-        ),
-        (
-            "episode length (steps)",
-            "env steps",
-            pts(&|m| m.episodic_length, &|m| m.global_step as f64),
-        ),
-        (
-            "episodic return",
-            "wall-clock (h)",
-            pts(&|m| m.episodic_return, &|m| m.wall_s / 3600.0),
-        ),
-        (
-            "episode length (steps)",
-            "wall-clock (h)",
-            pts(&|m| m.episodic_length, &|m| m.wall_s / 3600.0),
-        ),
+    let steps = |m: &IterationMetrics| m.global_step as f64;
+    let hours = |m: &IterationMetrics| m.wall_s / 3600.0;
+    let grad = |k: usize| move |m: &IterationMetrics| m.term_grad_norms.map(|g| g[k]);
+    let series: Vec<Panel<'_>> = vec![
+        ("episodic return", "env steps", pts(&|m| m.episodic_return, &steps)),
+        ("episode length (steps)", "env steps", pts(&|m| m.episodic_length, &steps)),
+        ("episodic return", "wall-clock (h)", pts(&|m| m.episodic_return, &hours)),
+        ("episode length (steps)", "wall-clock (h)", pts(&|m| m.episodic_length, &hours)),
+        ("approx KL", "env steps", pts(&|m| Some(m.approx_kl), &steps)),
+        ("clip fraction", "env steps", pts(&|m| Some(m.clipfrac), &steps)),
+        ("sigma (mean exp log-std)", "env steps", pts(&|m| Some(m.sigma), &steps)),
+        ("entropy", "env steps", pts(&|m| Some(m.entropy), &steps)),
+        ("explained variance", "env steps", pts(&|m| Some(m.explained_variance), &steps)),
+        ("value loss", "env steps", pts(&|m| Some(m.value_loss), &steps)),
+        ("policy (or imitation) loss", "env steps", pts(&|m| Some(m.policy_loss), &steps)),
+        ("segmentation loss", "env steps", pts(&|m| Some(m.seg_loss), &steps)),
+        ("motion-in-depth loss", "env steps", pts(&|m| Some(m.dep_loss), &steps)),
+        ("grad norm: policy term", "env steps", pts(&grad(0), &steps)),
+        ("grad norm: value term", "env steps", pts(&grad(1), &steps)),
+        ("grad norm: seg term", "env steps", pts(&grad(2), &steps)),
     ];
     for (area, (title, xlabel, data)) in panels.iter().zip(series.iter()) {
         let xmax = data.iter().map(|p| p.0).fold(1e-9, f64::max);
@@ -322,7 +323,7 @@ pub fn plot_learning_curve(history: &[IterationMetrics], path: &Path) -> Result<
                 (a.min(p.1), b.max(p.1))
             });
         let (ymin, ymax) = if ymin.is_finite() {
-            (ymin.min(0.0), ymax.max(ymin + 1.0))
+            (ymin.min(0.0), if ymax > ymin.min(0.0) { ymax } else { ymin.min(0.0) + 1.0 })
         } else {
             (0.0, 1.0)
         };
