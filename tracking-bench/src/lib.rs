@@ -11,6 +11,7 @@
 //! - [`oracle`]: the oracle controller;
 //! - [`rollout`]: episodes, metrics and recordings;
 //! - [`compare`]: Fig. 8, every controller under the four randomness conditions;
+//! - [`visualise`]: Figs. 9-13 from one episode;
 //! - [`eval`]: the evaluation protocol (seed splits, batched episodes, intervals).
 
 pub mod baselines;
@@ -26,6 +27,7 @@ pub mod scenario;
 pub mod spaces;
 pub mod train;
 pub mod vec_env;
+pub mod visualise;
 
 pub use env::{EndReason, Observation, Step, StepInfo, TrackingEnv};
 pub use error::{Error, Result};

@@ -174,6 +174,23 @@ enum Command {
         #[arg(long, default_value = "out/compare")]
         out: PathBuf,
     },
+    /// Figs. 9-13 from one test episode: commands against the true errors (scatter with a
+    /// fitted cubic, time series), three six-step windows of O, sigmoid(Z) and W, and an
+    /// animated GIF, under `--out`.
+    Visualise {
+        /// The network (default: the shipped paper-method model).
+        #[arg(long, default_value = tracking_bench::train::DEFAULT_MODEL)]
+        model: PathBuf,
+        /// Scenario (the paper: the 25 m path, colours and speed random every step).
+        #[arg(long, default_value = "tracking-bench/scenarios/eval-25m.toml")]
+        scenario: PathBuf,
+        /// Episode seed (default: the first test seed of the scenario).
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Output folder.
+        #[arg(long, default_value = "out/visualise")]
+        out: PathBuf,
+    },
     /// Redraws a run's learning curve (with the update's diagnostics) from its
     /// `metrics.jsonl`, without training.
     Curve {
@@ -593,6 +610,42 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             seed,
             &out,
         )?,
+        Command::Visualise {
+            model,
+            scenario,
+            seed,
+            out,
+        } => {
+            use tracking_bench::visualise::{record, write_figures};
+            let sc = Scenario::from_path(&scenario)?;
+            let seed = seed.unwrap_or(sc.seed + tracking_bench::eval::Split::Test.offset());
+            let (net, _) = rl_policy::FastNet::load(&model)
+                .with_context(|| format!("loading {}", model.display()))?;
+            let steps = record(&net, &sc, seed)?;
+            let mut env = TrackingEnv::new(sc.clone())?;
+            env.reset(seed)?;
+            let size = (sc.camera.width, sc.camera.height);
+            let last_end = {
+                // The episode's end reason, replayed through the controller for the record.
+                let mut ctrl = LearnedController::load(&model)?;
+                run_episode(&mut env, &mut ctrl, 0, seed, None)?
+            };
+            let summary = write_figures(&steps, last_end.success, size, &out)?;
+            let json = serde_json::to_string_pretty(&summary)?;
+            std::fs::write(out.join("summary.json"), &json)
+                .with_context(|| format!("writing {}", out.join("summary.json").display()))?;
+            println!("{json}");
+            println!(
+                "figures: {} steps={} success={} yaw_slope={:.2} yaw_saturation_rad={}",
+                out.display(),
+                summary.steps,
+                summary.success,
+                summary.yaw_slope_small_error,
+                summary
+                    .yaw_saturation_rad
+                    .map_or("none".into(), |x| format!("{x:.3}"))
+            );
+        }
         Command::Curve { run, out } => {
             let history = ppo_aux::metrics::read_jsonl(&run.join("metrics.jsonl"))?;
             let png = out.unwrap_or_else(|| run.join("learning_curve.png"));

@@ -298,19 +298,67 @@ pub fn plot_learning_curve(history: &[IterationMetrics], path: &Path) -> Result<
     let hours = |m: &IterationMetrics| m.wall_s / 3600.0;
     let grad = |k: usize| move |m: &IterationMetrics| m.term_grad_norms.map(|g| g[k]);
     let series: Vec<Panel<'_>> = vec![
-        ("episodic return", "env steps", pts(&|m| m.episodic_return, &steps)),
-        ("episode length (steps)", "env steps", pts(&|m| m.episodic_length, &steps)),
-        ("episodic return", "wall-clock (h)", pts(&|m| m.episodic_return, &hours)),
-        ("episode length (steps)", "wall-clock (h)", pts(&|m| m.episodic_length, &hours)),
-        ("approx KL", "env steps", pts(&|m| Some(m.approx_kl), &steps)),
-        ("clip fraction", "env steps", pts(&|m| Some(m.clipfrac), &steps)),
-        ("sigma (mean exp log-std)", "env steps", pts(&|m| Some(m.sigma), &steps)),
+        (
+            "episodic return",
+            "env steps",
+            pts(&|m| m.episodic_return, &steps),
+        ),
+        (
+            "episode length (steps)",
+            "env steps",
+            pts(&|m| m.episodic_length, &steps),
+        ),
+        (
+            "episodic return",
+            "wall-clock (h)",
+            pts(&|m| m.episodic_return, &hours),
+        ),
+        (
+            "episode length (steps)",
+            "wall-clock (h)",
+            pts(&|m| m.episodic_length, &hours),
+        ),
+        (
+            "approx KL",
+            "env steps",
+            pts(&|m| Some(m.approx_kl), &steps),
+        ),
+        (
+            "clip fraction",
+            "env steps",
+            pts(&|m| Some(m.clipfrac), &steps),
+        ),
+        (
+            "sigma (mean exp log-std)",
+            "env steps",
+            pts(&|m| Some(m.sigma), &steps),
+        ),
         ("entropy", "env steps", pts(&|m| Some(m.entropy), &steps)),
-        ("explained variance", "env steps", pts(&|m| Some(m.explained_variance), &steps)),
-        ("value loss", "env steps", pts(&|m| Some(m.value_loss), &steps)),
-        ("policy (or imitation) loss", "env steps", pts(&|m| Some(m.policy_loss), &steps)),
-        ("segmentation loss", "env steps", pts(&|m| Some(m.seg_loss), &steps)),
-        ("motion-in-depth loss", "env steps", pts(&|m| Some(m.dep_loss), &steps)),
+        (
+            "explained variance",
+            "env steps",
+            pts(&|m| Some(m.explained_variance), &steps),
+        ),
+        (
+            "value loss",
+            "env steps",
+            pts(&|m| Some(m.value_loss), &steps),
+        ),
+        (
+            "policy (or imitation) loss",
+            "env steps",
+            pts(&|m| Some(m.policy_loss), &steps),
+        ),
+        (
+            "segmentation loss",
+            "env steps",
+            pts(&|m| Some(m.seg_loss), &steps),
+        ),
+        (
+            "motion-in-depth loss",
+            "env steps",
+            pts(&|m| Some(m.dep_loss), &steps),
+        ),
         ("grad norm: policy term", "env steps", pts(&grad(0), &steps)),
         ("grad norm: value term", "env steps", pts(&grad(1), &steps)),
         ("grad norm: seg term", "env steps", pts(&grad(2), &steps)),
@@ -323,7 +371,14 @@ pub fn plot_learning_curve(history: &[IterationMetrics], path: &Path) -> Result<
                 (a.min(p.1), b.max(p.1))
             });
         let (ymin, ymax) = if ymin.is_finite() {
-            (ymin.min(0.0), if ymax > ymin.min(0.0) { ymax } else { ymin.min(0.0) + 1.0 })
+            (
+                ymin.min(0.0),
+                if ymax > ymin.min(0.0) {
+                    ymax
+                } else {
+                    ymin.min(0.0) + 1.0
+                },
+            )
         } else {
             (0.0, 1.0)
         };
