@@ -223,6 +223,10 @@ enum Command {
         /// Keep watching `--run` for new checkpoints until its last iteration is scored.
         #[arg(long)]
         watch: bool,
+        /// Also record each result (split, seeds, figures) in the checkpoint's sidecar,
+        /// under `extra.evaluation."<scenario file stem>/<split>"` (for shipped models).
+        #[arg(long)]
+        record_in_sidecar: bool,
         /// The CSV (default `<run>/eval-<scenario>-<split>.csv`, or
         /// `out/eval/eval-<scenario>-<split>.csv` without `--run`); the PNG goes beside it.
         #[arg(long)]
@@ -428,7 +432,7 @@ fn eval_command(
     scenario: &std::path::Path,
     split: tracking_bench::eval::Split,
     episodes: usize,
-    watch: bool,
+    (watch, record_in_sidecar): (bool, bool),
     out: Option<PathBuf>,
 ) -> anyhow::Result<()> {
     use tracking_bench::eval::{
@@ -469,6 +473,36 @@ fn eval_command(
                 row.summary.line()
             );
             append_csv(&csv, &row)?;
+            if record_in_sidecar {
+                let side_path = rl_policy::checkpoint::sidecar_path(p);
+                let mut side = rl_policy::checkpoint::read_sidecar(p)?;
+                if !side.extra.is_object() {
+                    side.extra = serde_json::json!({});
+                }
+                // Keyed by the scenario file (two files may share a scenario name).
+                let stem = scenario
+                    .file_stem()
+                    .map_or(row.scenario.clone(), |s| s.to_string_lossy().into_owned());
+                let key = format!("{stem}/{}", row.split.name());
+                side.extra["evaluation"][key] = serde_json::json!({
+                    "split": row.split.name(),
+                    "seeds": format!("{}..{}", row.first_seed, row.first_seed + episodes as u64 - 1),
+                    "episodes": row.summary.episodes,
+                    "completion": row.summary.completion,
+                    "completion_ci95": [row.summary.completion_ci.0, row.summary.completion_ci.1],
+                    "mean_steps": row.summary.mean_steps,
+                    "steps_ci95": row.summary.steps_ci95,
+                    "command": format!(
+                        "tracking-bench eval --checkpoints {} --scenario {} --split {} --episodes {} --record-in-sidecar",
+                        p.display(), scenario.display(), row.split.name(), episodes
+                    ),
+                });
+                let tmp = side_path.with_extension("json.tmp");
+                std::fs::write(&tmp, serde_json::to_string_pretty(&side)?)
+                    .with_context(|| format!("writing {}", tmp.display()))?;
+                std::fs::rename(&tmp, &side_path)
+                    .with_context(|| format!("writing {}", side_path.display()))?;
+            }
             rows.push(row);
             plot_eval_curve(&rows, &png)?;
         }
@@ -659,6 +693,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             split,
             episodes,
             watch,
+            record_in_sidecar,
             out,
         } => eval_command(
             run.as_ref(),
@@ -666,7 +701,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             &scenario,
             split,
             episodes,
-            watch,
+            (watch, record_in_sidecar),
             out,
         )?,
         Command::Track {
