@@ -212,3 +212,46 @@ fn batched_evaluation_matches_single_episodes() {
     }
     std::fs::remove_dir_all(dir).ok();
 }
+
+/// The shipped models carry the exact configuration they were trained with: the `.toml`
+/// beside each parses to the settings its sidecar records, and the sidecar names the
+/// validation and test seeds it was scored on.
+#[test]
+fn the_shipped_models_match_their_configs_and_name_their_seeds() {
+    let root = format!("{}/..", env!("CARGO_MANIFEST_DIR"));
+    let side = |name: &str| -> serde_json::Value {
+        serde_json::from_str(
+            &std::fs::read_to_string(format!("{root}/models/{name}.json")).unwrap(),
+        )
+        .unwrap()
+    };
+    let learned =
+        TrainConfig::from_path(&PathBuf::from(format!("{root}/models/learned.toml"))).unwrap();
+    let s = side("learned");
+    let ppo: ppo_aux::PpoConfig =
+        serde_json::from_value(s["extra"]["trainer"]["config"].clone()).unwrap();
+    assert_eq!(ppo, learned.ppo);
+    let arch: rl_policy::TrackerNetConfig =
+        serde_json::from_value(s["architecture"].clone()).unwrap();
+    assert_eq!(arch, learned.network);
+    assert_eq!(
+        std::fs::read(format!("{root}/models/learned.toml")).unwrap(),
+        std::fs::read(format!("{root}/tracking-bench/configs/mastery.toml")).unwrap(),
+        "models/learned.toml is configs/mastery.toml byte for byte"
+    );
+    let distilled = tracking_bench::train::DistillRunConfig::from_path(&PathBuf::from(format!(
+        "{root}/models/distilled.toml"
+    )))
+    .unwrap();
+    let d = side("distilled");
+    let dc: ppo_aux::DistillConfig =
+        serde_json::from_value(d["extra"]["distill"]["config"].clone()).unwrap();
+    assert_eq!(dc, distilled.distill);
+    for s in [&s, &d] {
+        let ev = &s["extra"]["evaluation"];
+        for key in ["train/validation", "train/test", "eval-25m/test"] {
+            assert!(ev[key]["seeds"].is_string(), "{key} missing in a sidecar");
+            assert!(ev[key]["episodes"].as_u64().unwrap() >= 30);
+        }
+    }
+}
