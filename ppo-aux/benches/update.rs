@@ -36,6 +36,7 @@ fn blob_iteration(c: &mut Criterion) {
         num_steps: 64,
         minibatch_size: 64,
         update_epochs: 2,
+        aux_dep: false,
         ..PpoConfig::default()
     };
     let policy = BlobPolicy::new(0, &candle_core::Device::Cpu).unwrap();

@@ -354,7 +354,7 @@ impl<P: Policy> PpoTrainer<P> {
         }
         let mut old_lp_all = buf.log_probs.clone();
         if bn == BnMode::Train {
-            let saved = self.policy.state_tensors();
+            let saved = snapshot(&self.policy)?;
             for mb in orders[0].chunks(per_mb) {
                 let rows = rows_of(mb);
                 let batch = Minibatch::gather(buf, &rows, &self.policy, false)?;
@@ -364,7 +364,6 @@ impl<P: Policy> PpoTrainer<P> {
                     old_lp_all[r] = lp[k];
                 }
             }
-            let saved: std::collections::HashMap<String, Tensor> = saved.into_iter().collect();
             self.policy.load_state(&saved)?;
         }
         let diag_now = cfg.grad_diagnostics_every > 0
@@ -385,8 +384,7 @@ impl<P: Policy> PpoTrainer<P> {
                 if diag_now && count == 0 {
                     // The fast engine's backward consumes its forward pass: one forward per
                     // term, the state (batch-norm statistics included) restored afterwards.
-                    let saved: std::collections::HashMap<String, Tensor> =
-                        self.policy.state_tensors().into_iter().collect();
+                    let saved = snapshot(&self.policy)?;
                     let mut norms = [0.0; 4];
                     for (k, slot) in norms.iter_mut().enumerate() {
                         let ev = self.policy.evaluate(&batch.obs, &batch.actions, bn)?;
@@ -493,8 +491,7 @@ impl<P: Policy> PpoTrainer<P> {
         };
         let buf = self.buffer.take().expect("collected");
         // Recompute exactly as the update does, then evaluate the first minibatch.
-        let snapshot: std::collections::HashMap<String, Tensor> =
-            self.policy.state_tensors().into_iter().collect();
+        let snapshot = snapshot(&self.policy)?;
         let rng = self.rng.clone();
         let (n, t_len, chunk) = (buf.num_envs, buf.num_steps, cfg.chunk_len);
         let mut chunks: Vec<(usize, usize)> = (0..n)
@@ -526,6 +523,16 @@ impl<P: Policy> PpoTrainer<P> {
         self.buffer = Some(buf);
         Ok(new.iter().zip(&old).map(|(a, b)| a - b).collect())
     }
+}
+
+/// A deep copy of the policy's state (variables and buffers), to restore after passes
+/// that must not leave a trace (a forward pass in train mode moves batch-norm statistics).
+fn snapshot(policy: &impl Policy) -> Result<std::collections::HashMap<String, Tensor>> {
+    policy
+        .state_tensors()
+        .into_iter()
+        .map(|(k, t)| Ok((k, t.copy()?)))
+        .collect()
 }
 
 /// The weighted terms of L_Total (Eq. 20) on one minibatch, with their plain values.

@@ -16,6 +16,8 @@ fn small_config() -> PpoConfig {
         total_iterations: 10,
         max_grad_norm: Some(0.5),
         seed: 3,
+        // The blob policy has no W map: a motion-in-depth loss left on would be an error.
+        aux_dep: false,
         ..PpoConfig::default()
     }
 }
