@@ -128,6 +128,9 @@ enum Command {
         /// fresh network: fine-tuning.
         #[arg(long)]
         init: Option<PathBuf>,
+        /// Overrides the config's `ppo.seed` (training seeds of one recipe).
+        #[arg(long)]
+        seed: Option<u64>,
     },
     /// Distils the privileged oracle into the camera network (DAgger: states the student
     /// visits, labelled with the oracle's commands; auxiliary losses on).
@@ -755,8 +758,12 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             out,
             resume,
             init,
+            seed,
         } => {
-            let cfg = TrainConfig::from_path(&config)?;
+            let mut cfg = TrainConfig::from_path(&config)?;
+            if let Some(s) = seed {
+                cfg.ppo.seed = s;
+            }
             let log = tracking_bench::train::train_from(
                 &cfg,
                 &out,

@@ -215,10 +215,15 @@ pub fn write_figures(
         .filter(|p| p.0.abs() < 0.1)
         .collect();
     let cy = fit_cubic(&yaw_pts);
-    let max_phi = yaw_pts.iter().map(|p| p.0.abs()).fold(0.0, f64::max);
-    let saturation = (1..=1000)
-        .map(|k| max_phi * k as f64 / 1000.0)
-        .find(|&x| cubic(&cy, x).abs() >= 0.95 || cubic(&cy, -x).abs() >= 0.95);
+    // Searched only inside the errors seen on each side (no extrapolation of the fit).
+    let hi = yaw_pts.iter().map(|p| p.0).fold(0.0, f64::max);
+    let lo = yaw_pts.iter().map(|p| p.0).fold(0.0, f64::min);
+    let saturation = (1..=1000).map(|k| k as f64 / 1000.0).find_map(|f| {
+        [hi * f, lo * f]
+            .into_iter()
+            .find(|&x| cubic(&cy, x).abs() >= 0.95)
+            .map(f64::abs)
+    });
     let windows = choose_windows(steps);
     scatter(
         &dir.join("fig9_commands_vs_errors.png"),
