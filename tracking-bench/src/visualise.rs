@@ -189,7 +189,6 @@ pub fn choose_windows(steps: &[VisStep]) -> [usize; 3] {
         .unwrap_or(0);
     let rise = |s: usize| steps[s + L - 1].rho_err - steps[s].rho_err;
     let ahead = starts
-        .clone()
         .filter(|&s| steps[s..s + L].iter().all(|v| v.phi.abs() < 0.1))
         .max_by(|&a, &b| rise(a).total_cmp(&rise(b)))
         .unwrap_or(steps.len() / 2);
