@@ -239,15 +239,27 @@ fn the_shipped_models_match_their_configs_and_name_their_seeds() {
         std::fs::read(format!("{root}/tracking-bench/configs/mastery.toml")).unwrap(),
         "models/learned.toml is configs/mastery.toml byte for byte"
     );
-    let distilled = tracking_bench::train::DistillRunConfig::from_path(&PathBuf::from(format!(
-        "{root}/models/distilled.toml"
+    // `distilled` is the distillation fine-tuned with PPO (`finetune.toml`), from
+    // `distilled-dagger` (DAgger alone, `distill.toml`).
+    let finetune =
+        TrainConfig::from_path(&PathBuf::from(format!("{root}/models/distilled.toml"))).unwrap();
+    let d = side("distilled");
+    let fc: ppo_aux::PpoConfig =
+        serde_json::from_value(d["extra"]["trainer"]["config"].clone()).unwrap();
+    assert_eq!(fc, finetune.ppo);
+    assert_eq!(
+        std::fs::read(format!("{root}/models/distilled.toml")).unwrap(),
+        std::fs::read(format!("{root}/tracking-bench/configs/finetune.toml")).unwrap(),
+    );
+    let dagger = tracking_bench::train::DistillRunConfig::from_path(&PathBuf::from(format!(
+        "{root}/models/distilled-dagger.toml"
     )))
     .unwrap();
-    let d = side("distilled");
+    let g = side("distilled-dagger");
     let dc: ppo_aux::DistillConfig =
-        serde_json::from_value(d["extra"]["distill"]["config"].clone()).unwrap();
-    assert_eq!(dc, distilled.distill);
-    for s in [&s, &d] {
+        serde_json::from_value(g["extra"]["distill"]["config"].clone()).unwrap();
+    assert_eq!(dc, dagger.distill);
+    for s in [&s, &d, &g] {
         let ev = &s["extra"]["evaluation"];
         for key in ["train/validation", "train/test", "eval-25m/test"] {
             assert!(ev[key]["seeds"].is_string(), "{key} missing in a sidecar");
