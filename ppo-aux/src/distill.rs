@@ -28,7 +28,7 @@ use crate::config::DepChannels;
 use crate::error::{Error, Result};
 use crate::losses::{dep_channels, motion_in_depth_loss, segmentation_loss, value_loss};
 use crate::metrics::IterationMetrics;
-use crate::optim::{Adam, clip_grad_norm};
+use crate::optim::{Adam, checked_step};
 use crate::trainer::Trainer;
 use crate::vec_env::VecEnv;
 
@@ -539,25 +539,13 @@ impl<P: Policy> DistillTrainer<P> {
                     dep_v = dep.to_scalar::<f32>()? as f64;
                     total = (total + (dep * cfg.dep_coef)?)?;
                 }
-                let tv = total.to_scalar::<f32>()?;
-                if !tv.is_finite() {
-                    return Err(Error::NonFinite {
-                        what: "distillation loss".into(),
-                        iteration: self.iteration,
-                    });
-                }
-                let mut grads = total.backward()?;
-                let gn = match cfg.max_grad_norm {
-                    Some(mx) => clip_grad_norm(&mut grads, self.policy.named_vars(), mx)?,
-                    None => crate::optim::grad_norm(&grads, self.policy.named_vars())?,
-                };
-                if !gn.is_finite() {
-                    return Err(Error::NonFinite {
-                        what: "gradient norm".into(),
-                        iteration: self.iteration,
-                    });
-                }
-                self.opt.step(&grads)?;
+                let gn = checked_step(
+                    &mut self.opt,
+                    &total,
+                    self.policy.named_vars(),
+                    cfg.max_grad_norm,
+                    self.iteration,
+                )?;
                 m.policy_loss += im.to_scalar::<f32>()? as f64;
                 m.value_loss += vl.to_scalar::<f32>()? as f64;
                 m.seg_loss += seg_v;

@@ -123,6 +123,36 @@ pub fn clip_grad_norm(grads: &mut GradStore, vars: &[(String, Var)], max_norm: f
     Ok(norm)
 }
 
+/// One guarded optimiser step on `loss`: refuses a non-finite loss or gradient norm
+/// ([`Error::NonFinite`], before anything is applied, so the last checkpoint stays the last
+/// good one), clips the global norm to `max_norm` when given, and steps Adam. Returns the
+/// gradient norm before clipping.
+pub fn checked_step(
+    opt: &mut Adam,
+    loss: &Tensor,
+    vars: &[(String, Var)],
+    max_norm: Option<f64>,
+    iteration: usize,
+) -> Result<f64> {
+    let non_finite = |what: &str| Error::NonFinite {
+        what: what.into(),
+        iteration,
+    };
+    if !loss.to_scalar::<f32>()?.is_finite() {
+        return Err(non_finite("total loss"));
+    }
+    let mut grads = loss.backward()?;
+    let gn = match max_norm {
+        Some(mx) => clip_grad_norm(&mut grads, vars, mx)?,
+        None => grad_norm(&grads, vars)?,
+    };
+    if !gn.is_finite() {
+        return Err(non_finite("gradient norm"));
+    }
+    opt.step(&grads)?;
+    Ok(gn)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

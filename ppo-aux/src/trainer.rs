@@ -21,7 +21,7 @@ use crate::losses::{
     motion_in_depth_loss, normalise, segmentation_loss, value_loss,
 };
 use crate::metrics::IterationMetrics;
-use crate::optim::{Adam, clip_grad_norm};
+use crate::optim::{Adam, checked_step};
 use crate::vec_env::{ObsSpec, VecEnv};
 
 /// An on-policy trainer: one call, one iteration.
@@ -412,38 +412,19 @@ impl<P: Policy> PpoTrainer<P> {
                 }
                 m.w_sq += terms.w_sq;
                 m.label_sq += terms.label_sq;
-                let (pg, vl, ent, seg_v, dep_v) = (
-                    terms.pg_loss,
-                    terms.value_loss,
-                    terms.entropy,
-                    terms.seg_v,
-                    terms.dep_v,
-                );
-                let total_v = total.to_scalar::<f32>()?;
-                if !total_v.is_finite() {
-                    return Err(Error::NonFinite {
-                        what: "total loss".into(),
-                        iteration: self.iteration,
-                    });
-                }
-                let mut grads = total.backward()?;
-                let gn = match cfg.max_grad_norm {
-                    Some(mx) => clip_grad_norm(&mut grads, self.policy.named_vars(), mx)?,
-                    None => crate::optim::grad_norm(&grads, self.policy.named_vars())?,
-                };
-                if !gn.is_finite() {
-                    return Err(Error::NonFinite {
-                        what: "gradient norm".into(),
-                        iteration: self.iteration,
-                    });
-                }
-                self.opt.step(&grads)?;
+                let gn = checked_step(
+                    &mut self.opt,
+                    &total,
+                    self.policy.named_vars(),
+                    cfg.max_grad_norm,
+                    self.iteration,
+                )?;
                 let (kl, old_kl) = approx_kl(&log_ratio);
-                m.policy_loss += pg;
-                m.value_loss += vl;
-                m.entropy += ent;
-                m.seg_loss += seg_v;
-                m.dep_loss += dep_v;
+                m.policy_loss += terms.pg_loss;
+                m.value_loss += terms.value_loss;
+                m.entropy += terms.entropy;
+                m.seg_loss += terms.seg_v;
+                m.dep_loss += terms.dep_v;
                 m.clipfrac += clip_fraction(&log_ratio, cfg.clip_coef);
                 m.grad_norm += gn;
                 m.approx_kl = kl;
