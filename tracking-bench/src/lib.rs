@@ -12,8 +12,10 @@
 //! - [`rollout`]: episodes, metrics and recordings;
 //! - [`compare`]: Fig. 8, every controller under the four randomness conditions;
 //! - [`visualise`]: Figs. 9-13 from one episode;
-//! - [`eval`]: the evaluation protocol (seed splits, batched episodes, intervals).
+//! - [`eval`]: the evaluation protocol (seed splits, batched episodes, intervals);
+//! - [`ablate`]: Fig. 5's ablations at a fixed budget.
 
+pub mod ablate;
 pub mod baselines;
 pub mod compare;
 pub mod env;

@@ -80,17 +80,20 @@ impl TrainConfig {
     /// The scenario, checked against the network's action dimension.
     pub fn load_scenario(&self) -> Result<Scenario> {
         let sc = Scenario::from_path(&self.scenario)?;
-        let want = match sc.action {
-            ActionMode::Velocity => 2,
-            ActionMode::Motor => 4,
-        };
+        self.check_scenario(&sc)?;
+        Ok(sc)
+    }
+
+    /// Checks that `sc` takes the network's action dimension.
+    pub fn check_scenario(&self, sc: &Scenario) -> Result<()> {
+        let want = sc.action.dim();
         if want != self.network.action_dim {
             return Err(Error::Config(format!(
                 "the scenario takes {want} actions, the network gives {}",
                 self.network.action_dim
             )));
         }
-        Ok(sc)
+        Ok(())
     }
 }
 
@@ -253,7 +256,23 @@ fn train_with<P: Policy>(
     progress: bool,
 ) -> Result<Vec<IterationMetrics>> {
     let sc = cfg.load_scenario()?;
-    let mut env = TrackingVecEnv::new(&sc, cfg.num_envs, cfg.threads)?;
+    train_until(net, cfg, &sc, out, resume, cfg.ppo.total_iterations, progress)
+}
+
+/// Trains `net` on `sc` with `cfg`'s settings (its learning-rate schedule spans
+/// `cfg.ppo.total_iterations`) and stops after iteration `until`, checkpointing there:
+/// a run's first `until` iterations, as [`crate::ablate`] budgets them.
+pub(crate) fn train_until<P: Policy>(
+    net: P,
+    cfg: &TrainConfig,
+    sc: &Scenario,
+    out: &Path,
+    resume: Option<&Path>,
+    until: usize,
+    progress: bool,
+) -> Result<Vec<IterationMetrics>> {
+    cfg.check_scenario(sc)?;
+    let mut env = TrackingVecEnv::new(sc, cfg.num_envs, cfg.threads)?;
     let mut trainer = match resume {
         Some(p) => PpoTrainer::resume_with(net, p, &cfg.ppo)?,
         None => PpoTrainer::new(net, cfg.ppo.clone())?,
@@ -265,7 +284,7 @@ fn train_with<P: Policy>(
         &mut env,
         out,
         every,
-        cfg.ppo.total_iterations,
+        until.min(cfg.ppo.total_iterations),
         progress,
     )
 }
