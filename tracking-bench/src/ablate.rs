@@ -101,7 +101,12 @@ pub fn settings() -> Vec<Setting> {
 
 impl Setting {
     /// The run's configuration and training scenario, derived from the base recipe.
-    pub fn derive(&self, base: &TrainConfig, scenario: &Scenario, seed: u64) -> (TrainConfig, Scenario) {
+    pub fn derive(
+        &self,
+        base: &TrainConfig,
+        scenario: &Scenario,
+        seed: u64,
+    ) -> (TrainConfig, Scenario) {
         let mut cfg = base.clone();
         let mut sc = scenario.clone();
         cfg.ppo.seed = seed;
@@ -186,13 +191,21 @@ pub fn run_one(
     if !last.exists() {
         let resume = ppo_aux::run::latest_checkpoint(&run);
         let net = FastNet::new(cfg.network, cfg.ppo.seed)?;
-        train_until(net, &cfg, &sc, &run, resume.as_deref(), opts.iterations, false)?;
+        train_until(
+            net,
+            &cfg,
+            &sc,
+            &run,
+            resume.as_deref(),
+            opts.iterations,
+            false,
+        )?;
     }
     // A run folder trained with another recipe (or reused from another command) must hold
     // this setting's configuration exactly.
     let side = rl_policy::checkpoint::read_sidecar(&last)?;
-    let state: ppo_aux::TrainerState = serde_json::from_value(side.extra["trainer"].clone())
-        .map_err(|e| io_err(&last, e))?;
+    let state: ppo_aux::TrainerState =
+        serde_json::from_value(side.extra["trainer"].clone()).map_err(|e| io_err(&last, e))?;
     if state.config != cfg.ppo {
         return Err(Error::Config(format!(
             "{} was trained with another configuration than setting {} seed {seed}",
@@ -218,7 +231,11 @@ pub fn run_one(
         append_csv(&csv, &row)?;
         rows.push(row);
     }
-    copy_metrics(&run.join("metrics.jsonl"), &logs.join("metrics.jsonl"), opts.iterations)
+    copy_metrics(
+        &run.join("metrics.jsonl"),
+        &logs.join("metrics.jsonl"),
+        opts.iterations,
+    )
 }
 
 /// Copies a run's metrics log up to `iterations`, the last record of each iteration kept
@@ -319,7 +336,8 @@ pub fn read_results(logs: &Path, settings: &[Setting]) -> Result<Vec<SettingResu
             }
             kept.push(seed);
             evals.push(rows);
-            metrics.push(ppo_aux::metrics::read_jsonl(&d.join("metrics.jsonl")).unwrap_or_default());
+            metrics
+                .push(ppo_aux::metrics::read_jsonl(&d.join("metrics.jsonl")).unwrap_or_default());
         }
         if kept.is_empty() {
             continue;
@@ -372,7 +390,12 @@ pub fn read_results(logs: &Path, settings: &[Setting]) -> Result<Vec<SettingResu
 
 fn fmt3(t: (f64, f64, f64), pct: bool) -> String {
     if pct {
-        format!("{:.0}% [{:.0}, {:.0}]", t.0 * 100.0, t.1 * 100.0, t.2 * 100.0)
+        format!(
+            "{:.0}% [{:.0}, {:.0}]",
+            t.0 * 100.0,
+            t.1 * 100.0,
+            t.2 * 100.0
+        )
     } else {
         format!("{:.0} [{:.0}, {:.0}]", t.0, t.1, t.2)
     }
@@ -433,13 +456,16 @@ pub fn csv(results: &[SettingResult]) -> String {
 
 /// The setting with the highest final seed-mean steps tracked (completion breaks ties).
 pub fn best_setting(results: &[SettingResult]) -> Option<&SettingResult> {
-    results.iter().filter(|r| r.last().is_some()).max_by(|a, b| {
-        let (x, y) = (a.last().expect("filtered"), b.last().expect("filtered"));
-        x.steps
-            .0
-            .total_cmp(&y.steps.0)
-            .then(x.completion.0.total_cmp(&y.completion.0))
-    })
+    results
+        .iter()
+        .filter(|r| r.last().is_some())
+        .max_by(|a, b| {
+            let (x, y) = (a.last().expect("filtered"), b.last().expect("filtered"));
+            x.steps
+                .0
+                .total_cmp(&y.steps.0)
+                .then(x.completion.0.total_cmp(&y.completion.0))
+        })
 }
 
 const PALETTE: [RGBColor; 5] = [
@@ -473,9 +499,7 @@ pub fn plot(results: &[SettingResult], path: &Path) -> Result<()> {
         let g = groups[col];
         let members: Vec<&SettingResult> = results
             .iter()
-            .filter(|r| {
-                r.group == g || (g == Group::Deviation && r.name == "hier-both")
-            })
+            .filter(|r| r.group == g || (g == Group::Deviation && r.name == "hier-both"))
             .collect();
         let series: Vec<Series> = members
             .iter()
@@ -499,9 +523,12 @@ pub fn plot(results: &[SettingResult], path: &Path) -> Result<()> {
         let mut b = ChartBuilder::on(area);
         b.margin(10);
         if text {
-            b.caption(format!("{}: {}", g.title(), rows[row].0), ("sans-serif", 14))
-                .x_label_area_size(30)
-                .y_label_area_size(45);
+            b.caption(
+                format!("{}: {}", g.title(), rows[row].0),
+                ("sans-serif", 14),
+            )
+            .x_label_area_size(30)
+            .y_label_area_size(45);
         }
         let mut chart = b
             .build_cartesian_2d(0.0..xmax * 1.05, 0.0..ymax * 1.1)
@@ -527,7 +554,10 @@ pub fn plot(results: &[SettingResult], path: &Path) -> Result<()> {
                     .map_err(|x| e(&x))?;
             }
             let line = chart
-                .draw_series(LineSeries::new(pts.iter().map(|p| (p.0, p.1.0)), c.stroke_width(2)))
+                .draw_series(LineSeries::new(
+                    pts.iter().map(|p| (p.0, p.1.0)),
+                    c.stroke_width(2),
+                ))
                 .map_err(|x| e(&x))?;
             if text {
                 line.label(name.clone()).legend(move |(x, y)| {
@@ -589,17 +619,32 @@ mod tests {
         assert_eq!(
             c,
             TrainConfig {
-                ppo: ppo_aux::PpoConfig { seed: 7, ..base.ppo.clone() },
+                ppo: ppo_aux::PpoConfig {
+                    seed: 7,
+                    ..base.ppo.clone()
+                },
                 ..base.clone()
             }
         );
         assert_eq!(s, sc);
-        let (c, s) = all.iter().find(|x| x.name == "e2e-none").expect("e2e-none").derive(&base, &sc, 1);
+        let (c, s) = all
+            .iter()
+            .find(|x| x.name == "e2e-none")
+            .expect("e2e-none")
+            .derive(&base, &sc, 1);
         assert!(!c.ppo.aux_seg && !c.ppo.aux_dep);
         assert_eq!((c.network.action_dim, s.action), (4, ActionMode::Motor));
-        let (c, _) = all.iter().find(|x| x.name == "hier-both-dep-all").expect("dep-all").derive(&base, &sc, 1);
+        let (c, _) = all
+            .iter()
+            .find(|x| x.name == "hier-both-dep-all")
+            .expect("dep-all")
+            .derive(&base, &sc, 1);
         assert_eq!(c.ppo.dep_channels, DepChannels::All);
-        let (c, _) = all.iter().find(|x| x.name == "hier-both-shuffle").expect("shuffle").derive(&base, &sc, 1);
+        let (c, _) = all
+            .iter()
+            .find(|x| x.name == "hier-both-shuffle")
+            .expect("shuffle")
+            .derive(&base, &sc, 1);
         assert_eq!(c.ppo.chunk_len, 1);
         let names: std::collections::HashSet<_> = all.iter().map(|s| s.name).collect();
         assert_eq!(names.len(), all.len());

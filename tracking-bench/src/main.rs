@@ -529,7 +529,9 @@ fn ablate_command(
         for (seed, s) in todo {
             if !run_done(logs, s.name, seed, iterations)? {
                 let start = Instant::now();
-                pb.suspend(|| println!("training {} seed {seed} ({iterations} iterations)", s.name));
+                pb.suspend(|| {
+                    println!("training {} seed {seed} ({iterations} iterations)", s.name)
+                });
                 run_one(&opts, s, seed, &train_sc, &mut |line| {
                     pb.suspend(|| println!("{line}"))
                 })

@@ -256,7 +256,15 @@ fn train_with<P: Policy>(
     progress: bool,
 ) -> Result<Vec<IterationMetrics>> {
     let sc = cfg.load_scenario()?;
-    train_until(net, cfg, &sc, out, resume, cfg.ppo.total_iterations, progress)
+    train_until(
+        net,
+        cfg,
+        &sc,
+        out,
+        resume,
+        cfg.ppo.total_iterations,
+        progress,
+    )
 }
 
 /// Trains `net` on `sc` with `cfg`'s settings (its learning-rate schedule spans

@@ -39,6 +39,38 @@ pub struct MilParams {
     pub learning_rate: f32,
     /// Seed of the feature pool and the negative sampling.
     pub seed: u64,
+    /// The image the features sum (OpenCV: the frame's first channel).
+    pub image: MilImage,
+    /// How the feature pool is drawn (OpenCV: its five Haar types).
+    pub pool: HaarPool,
+}
+
+/// The single-channel image MIL's integral image is built from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MilImage {
+    /// The blue channel: what OpenCV's `TrackerMIL` integrates, which keeps the first
+    /// channel of the frame it is given (blue, in the BGR frames OpenCV's readers give).
+    #[default]
+    Blue,
+    /// BT.601 luma, rounded as OpenCV's `cvtColor` rounds it (Babenko's grey frames).
+    Luma,
+}
+
+/// How the pool of Haar-like features is drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum HaarPool {
+    /// OpenCV's `CvHaarEvaluator` generator: one of five classic types with equal
+    /// probability (two rectangles side by side or stacked, three in a 1:2:1 row or
+    /// column, a 2x2 checkerboard), integer weights (1, -1, -2) over each rectangle's
+    /// area, a uniform position and base sizes `(1 - sqrt(1 - u)) x` the patch size,
+    /// redrawn until the feature fits the patch and covers at least 9 pixels.
+    #[default]
+    OpenCv,
+    /// Babenko's `HaarFtr::generate`: 2-6 rectangles of random place and size, each with
+    /// a random weight in [-1, 1] over its area.
+    Babenko,
 }
 
 impl Default for MilParams {
@@ -54,6 +86,8 @@ impl Default for MilParams {
             num_selected: 50,
             learning_rate: 0.85,
             seed: 0,
+            image: MilImage::Blue,
+            pool: HaarPool::OpenCv,
         }
     }
 }
@@ -255,6 +289,66 @@ simd::dispatched! {
     }
 }
 
+/// A Haar-like feature: rectangles `(x, y, w, h, weight)` inside a patch.
+type Haar = Vec<(usize, usize, usize, usize, f32)>;
+
+/// Draws of [`opencv_haar`] before a patch is declared too small (OpenCV loops forever).
+const MAX_DRAWS: usize = 100_000;
+
+/// One feature of OpenCV's generator (see [`HaarPool::OpenCv`]) for a `bw x bh` patch;
+/// `None` when none fitted in [`MAX_DRAWS`] draws.
+fn opencv_haar(rng: &mut ChaCha8Rng, bw: usize, bh: usize) -> Option<Haar> {
+    for _ in 0..MAX_DRAWS {
+        let (px, py) = (rng.random_range(0..bw), rng.random_range(0..bh));
+        let base = |rng: &mut ChaCha8Rng, len: usize| {
+            let u: f64 = rng.random_range(0.0..1.0);
+            ((1.0 - (1.0 - u).sqrt()) * len as f64) as usize
+        };
+        let (w, h) = (base(rng, bw), base(rng, bh));
+        let kind = rng.random_range(0..5u8);
+        // (columns, rows) of base cells the feature spans.
+        let (fw, fh) = [(1, 2), (2, 1), (1, 4), (4, 1), (2, 2)][kind as usize];
+        if px + w * fw >= bw || py + h * fh >= bh || w * fw * h * fh < 9 {
+            continue;
+        }
+        return Some(match kind {
+            0 => vec![(px, py, w, h, 1.0), (px, py + h, w, h, -1.0)],
+            1 => vec![(px, py, w, h, 1.0), (px + w, py, w, h, -1.0)],
+            2 => vec![
+                (px, py, w, h, 1.0),
+                (px, py + h, w, 2 * h, -2.0),
+                (px, py + 3 * h, w, h, 1.0),
+            ],
+            3 => vec![
+                (px, py, w, h, 1.0),
+                (px + w, py, 2 * w, h, -2.0),
+                (px + 3 * w, py, w, h, 1.0),
+            ],
+            _ => vec![
+                (px, py, w, h, 1.0),
+                (px + w, py, w, h, -1.0),
+                (px, py + h, w, h, -1.0),
+                (px + w, py + h, w, h, 1.0),
+            ],
+        });
+    }
+    None
+}
+
+/// One feature of Babenko's generator (see [`HaarPool::Babenko`]).
+fn babenko_haar(rng: &mut ChaCha8Rng, bw: usize, bh: usize) -> Haar {
+    let n = rng.random_range(2..=6);
+    (0..n)
+        .map(|_| {
+            let x = rng.random_range(0..bw - 2);
+            let y = rng.random_range(0..bh - 2);
+            let w = rng.random_range(1..=(bw - x - 1).max(1));
+            let h = rng.random_range(1..=(bh - y - 1).max(1));
+            (x, y, w, h, rng.random_range(-1.0..1.0))
+        })
+        .collect()
+}
+
 impl Mil {
     /// A tracker with these parameters (start it with [`Tracker::init`]).
     pub fn new(params: MilParams) -> Self {
@@ -284,9 +378,11 @@ impl Mil {
         }
     }
 
-    /// The integral image of the frame's grey levels, converted as OpenCV's `cvtColor`
-    /// does for 8-bit images (BT.601 weights in 14-bit fixed point, rounded).
+    /// The integral image of the frame's blue channel or of its luma (converted as
+    /// OpenCV's `cvtColor` does for 8-bit images: BT.601 weights in 14-bit fixed point,
+    /// rounded), as [`MilParams::image`] says.
     fn build_integral(&mut self, frame: &ImageView<'_>) {
+        let luma = self.params.image == MilImage::Luma;
         let (w, h) = (frame.width, frame.height);
         self.iw = w + 1;
         self.ih = h + 1;
@@ -299,7 +395,11 @@ impl Mil {
             let (above, below) = self.integral[y * iw..(y + 2) * iw].split_at_mut(iw);
             for x in 0..w {
                 let p = &src[x * 3..x * 3 + 3];
-                let g = (p[0] as u32 * 4899 + p[1] as u32 * 9617 + p[2] as u32 * 1868 + 8192) >> 14;
+                let g = if luma {
+                    (p[0] as u32 * 4899 + p[1] as u32 * 9617 + p[2] as u32 * 1868 + 8192) >> 14
+                } else {
+                    p[2] as u32
+                };
                 row = row.wrapping_add(g);
                 below[x + 1] = above[x + 1].wrapping_add(row);
             }
@@ -535,28 +635,25 @@ impl Tracker for Mil {
             bh as f64,
         );
         self.build_integral(&frame);
-        // The feature pool: 2-6 rectangles each, random placement and weight in [-1, 1]
-        // (Babenko's `HaarFtr::generate`).
-        let iw = self.iw;
         self.taps.clear();
         self.starts.clear();
         self.starts.push(0);
         for _ in 0..self.params.num_features {
-            let n = self.rng.random_range(2..=6);
-            for _ in 0..n {
-                let x = self.rng.random_range(0..bw - 2);
-                let y = self.rng.random_range(0..bh - 2);
-                let w = self.rng.random_range(1..=(bw - x - 1).max(1));
-                let h = self.rng.random_range(1..=(bh - y - 1).max(1));
-                let weight: f32 = self.rng.random_range(-1.0..1.0);
-                self.taps.push(RectTap {
+            let rects = match self.params.pool {
+                HaarPool::OpenCv => {
+                    opencv_haar(&mut self.rng, bw, bh).ok_or(TrackerError::BoxTooSmall(bw, bh))?
+                }
+                HaarPool::Babenko => babenko_haar(&mut self.rng, bw, bh),
+            };
+            let iw = self.iw;
+            self.taps
+                .extend(rects.iter().map(|&(x, y, w, h, weight)| RectTap {
                     tl: y * iw + x,
                     tr: y * iw + x + w,
                     bl: (y + h) * iw + x,
                     br: (y + h) * iw + x + w,
                     scale: weight / (w * h) as f32,
-                });
-            }
+                }));
             self.starts.push(self.taps.len());
         }
         self.stumps = vec![Stump::new(); self.params.num_features];
@@ -655,6 +752,40 @@ mod tests {
         assert_eq!(out, generic);
     }
 
+    #[test]
+    fn opencv_features_fit_the_patch_and_cancel_on_flat_images() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        for (bw, bh) in [(5, 5), (6, 17), (10, 30), (40, 12)] {
+            for _ in 0..200 {
+                let f = opencv_haar(&mut rng, bw, bh).expect("a feature fits");
+                let mut area = 0;
+                let mut flat = 0.0f32;
+                for &(x, y, w, h, weight) in &f {
+                    assert!(
+                        w > 0 && h > 0 && x + w < bw && y + h < bh,
+                        "{f:?} in {bw}x{bh}"
+                    );
+                    area += w * h;
+                    // weight / area x (area x level): a flat patch of level 1.
+                    flat += weight;
+                }
+                assert!(area >= 9, "{f:?}");
+                assert_eq!(flat, 0.0, "{f:?}");
+            }
+        }
+        // No feature fits a 4x4 patch: an error, not the endless loop OpenCV would run.
+        assert!(opencv_haar(&mut rng, 4, 4).is_none());
+        let rgb = frame(32, 32);
+        let mut m = Mil::default();
+        assert_eq!(
+            m.init(
+                ImageView::new(32, 32, &rgb).unwrap(),
+                Rect::new(3.0, 3.0, 4.0, 4.0)
+            ),
+            Err(TrackerError::BoxTooSmall(4, 4))
+        );
+    }
+
     fn frame(w: usize, h: usize) -> Vec<u8> {
         (0..w * h * 3)
             .map(|i| ((i * 7919) % 251) as u8 ^ ((i / 97) as u8))
@@ -665,7 +796,10 @@ mod tests {
     fn the_integral_image_sums_opencv_grey_levels_exactly() {
         let (w, h) = (23, 17);
         let rgb = frame(w, h);
-        let mut m = Mil::default();
+        let mut m = Mil::new(MilParams {
+            image: MilImage::Luma,
+            ..MilParams::default()
+        });
         m.build_integral(&ImageView::new(w, h, &rgb).unwrap());
         let grey = |x: usize, y: usize| {
             let p = &rgb[(y * w + x) * 3..];

@@ -94,6 +94,9 @@ pub enum TrackerError {
     /// The initial box is empty, non-finite or outside the image.
     #[error("invalid initial box {0:?} for a {1}x{2} image")]
     BadBox(Rect, usize, usize),
+    /// No feature of the tracker's kind fits a box this small (width, height, pixels).
+    #[error("a {0}x{1} box is too small for the tracker's features")]
+    BoxTooSmall(usize, usize),
 }
 
 /// A passive single-object tracker: initialised with a box on one frame, it follows the
