@@ -6,6 +6,9 @@ use std::hint::black_box;
 use cam_render::glam::{Quat, Vec3};
 use cam_render::{Camera, CameraConfig, CpuRenderer, GroundTexture, Scene};
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+#[path = "../tests/common/person.rs"]
+mod person;
+use person::person;
 use target_walker::{TargetMotion, Walker, WalkerConfig};
 
 fn bench(c: &mut Criterion) {
@@ -16,7 +19,7 @@ fn bench(c: &mut Criterion) {
         walker.step(0.05).unwrap();
     }
     let mut scene = Scene::default();
-    scene.set_target(&walker.state().parts);
+    scene.set_target(person(&walker.state().parts));
     let p = walker.state().position.as_vec3();
     let yaw = walker.state().heading as f32;
     let behind = p - Vec3::new(yaw.cos(), yaw.sin(), 0.0) * 3.0 + Vec3::Z * 2.0;

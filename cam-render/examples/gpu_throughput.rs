@@ -13,6 +13,9 @@ use cam_render::glam::{Quat, Vec3};
 use cam_render::{
     Camera, CameraConfig, CameraPose, CpuRenderer, Frame, GroundTexture, Scene, WgpuRenderer,
 };
+#[path = "../tests/common/person.rs"]
+mod person;
+use person::person;
 use target_walker::{TargetMotion, Walker, WalkerConfig};
 
 fn rate(seconds: f64, frames_per_call: usize, mut call: impl FnMut()) -> f64 {
@@ -51,7 +54,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 [150, 120, 90],
             );
         }
-        s.set_target(&walker.state().parts);
+        s.set_target(person(&walker.state().parts));
         let p = walker.state().position.as_vec3();
         let h = walker.state().heading as f32;
         poses.push(model.pose(

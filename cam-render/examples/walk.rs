@@ -9,6 +9,9 @@
 
 use cam_render::glam::{Quat, Vec3};
 use cam_render::{Camera, CameraConfig, CpuRenderer, Frame, GroundTexture, Scene};
+#[path = "../tests/common/person.rs"]
+mod person;
+use person::person;
 use target_walker::{TargetMotion, Walker, WalkerConfig};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -26,7 +29,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for step in 0..100 {
         walker.step(0.05)?;
         let s = walker.state();
-        scene.set_target(&s.parts);
+        scene.set_target(person(&s.parts));
         // An ideal follower: 3 m behind along the walking direction, facing the person.
         let p = s.position.as_vec3();
         let h = s.heading as f32;

@@ -30,6 +30,20 @@ pub struct CameraConfig {
     pub far: f32,
     /// Samples per pixel along each axis (1: none; 2: 2x2 supersampling for anti-aliasing).
     pub supersample: u32,
+    /// Which renderer draws the frames (see [`crate::renderer`]).
+    pub backend: Backend,
+}
+
+/// The implementation behind a [`crate::Camera`] built by [`crate::renderer`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Backend {
+    /// [`crate::CpuRenderer`]: the reference rasteriser, deterministic on every machine.
+    #[default]
+    Cpu,
+    /// [`crate::WgpuRenderer`] (the `wgpu` feature; Vulkan or GL, a software adapter
+    /// included): the same image to within anti-aliasing of edges.
+    Wgpu,
 }
 
 impl Default for CameraConfig {
@@ -43,6 +57,7 @@ impl Default for CameraConfig {
             near: 0.05,
             far: 100.0,
             supersample: 1,
+            backend: Backend::Cpu,
         }
     }
 }

@@ -19,12 +19,21 @@ pub mod texture;
 
 pub use glam;
 
-pub use camera::{CameraConfig, CameraModel, CameraPose};
+pub use camera::{Backend, CameraConfig, CameraModel, CameraPose};
 pub use cpu::CpuRenderer;
 pub use error::{Error, Result};
 pub use frame::{BBox, Frame};
 pub use gpu::WgpuRenderer;
 pub use scene::{GroundTexture, Light, Primitive, Scene, Shape, Sky};
+
+/// The camera `config.backend` names, boxed: [`CpuRenderer`] or [`WgpuRenderer`] (an
+/// error without the `wgpu` feature or without an adapter).
+pub fn renderer(config: CameraConfig, ground: GroundTexture) -> Result<Box<dyn Camera + Send>> {
+    Ok(match config.backend {
+        Backend::Cpu => Box::new(CpuRenderer::new(config, ground)?),
+        Backend::Wgpu => Box::new(WgpuRenderer::new(config, ground)?),
+    })
+}
 
 /// A camera that renders a [`Scene`] into a reusable [`Frame`].
 pub trait Camera {

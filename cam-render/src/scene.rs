@@ -352,38 +352,6 @@ pub struct Primitive {
     pub target: bool,
 }
 
-impl Primitive {
-    /// A primitive from a posed body part of `target-walker`.
-    pub fn from_walker(p: &target_walker::Primitive, target: bool) -> Self {
-        let v = |x: glam::DVec3| x.as_vec3();
-        let shape = match p.shape {
-            target_walker::Shape::Sphere { center, radius } => Shape::Sphere {
-                center: v(center),
-                radius: radius as f32,
-            },
-            target_walker::Shape::Capsule { a, b, radius } => Shape::Capsule {
-                a: v(a),
-                b: v(b),
-                radius: radius as f32,
-            },
-            target_walker::Shape::Cuboid {
-                center,
-                half_extents,
-                rotation,
-            } => Shape::Cuboid {
-                center: v(center),
-                half_extents: v(half_extents),
-                rotation: Mat3::from_quat(rotation.as_quat()),
-            },
-        };
-        Self {
-            shape,
-            color: p.color,
-            target,
-        }
-    }
-}
-
 /// The ground's procedural texture.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case", tag = "kind", deny_unknown_fields)]
@@ -500,12 +468,12 @@ pub struct Scene {
 }
 
 impl Scene {
-    /// Replaces the target's primitives with the posed parts of a walker (other primitives
-    /// are kept). Allocates nothing once the vector has grown.
-    pub fn set_target(&mut self, parts: &[target_walker::Primitive]) {
+    /// Replaces the target's primitives with `parts` (each marked `target`; the other
+    /// primitives are kept). Allocates nothing once the vector has grown.
+    pub fn set_target(&mut self, parts: impl IntoIterator<Item = Primitive>) {
         self.primitives.retain(|p| !p.target);
         self.primitives
-            .extend(parts.iter().map(|p| Primitive::from_walker(p, true)));
+            .extend(parts.into_iter().map(|p| Primitive { target: true, ..p }));
     }
 
     /// Adds a tree: a brown trunk and a green crown, standing at `(x, y)`.

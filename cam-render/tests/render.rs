@@ -3,6 +3,8 @@
 use cam_render::glam::{Quat, Vec3};
 use cam_render::*;
 use proptest::prelude::*;
+mod common;
+use common::person::person;
 use target_walker::{TargetMotion, Walker, WalkerConfig};
 
 fn renderer() -> CpuRenderer {
@@ -20,7 +22,7 @@ fn standard_scene(seed: u64) -> (Scene, CameraPose, CpuRenderer) {
     scene.add_tree(3.0, 2.5, 3.0);
     scene.add_box(2.0, -1.0, Vec3::new(0.3, 0.3, 0.3), [150, 120, 90]);
     scene.add_post(1.5, 0.8, 1.5, [200, 200, 200]);
-    scene.set_target(&w.state().parts);
+    scene.set_target(person(&w.state().parts));
     let p = w.state().position.as_vec3();
     let h = w.state().heading as f32;
     let cam = renderer();

@@ -4,6 +4,8 @@
 
 use cam_render::glam::{Quat, Vec3};
 use cam_render::*;
+mod common;
+use common::person::person;
 use target_walker::{TargetMotion, Walker, WalkerConfig};
 
 fn views() -> Vec<(Scene, CameraPose)> {
@@ -24,7 +26,7 @@ fn views() -> Vec<(Scene, CameraPose)> {
             [150, 120, 90],
         );
         scene.add_post(1.5, 0.8, 1.5, [200, 200, 200]);
-        scene.set_target(&w.state().parts);
+        scene.set_target(person(&w.state().parts));
         let p = w.state().position.as_vec3();
         let h = w.state().heading as f32 + 0.1 * (seed as f32 - 2.5);
         let dist = 2.0 + 0.4 * seed as f32;

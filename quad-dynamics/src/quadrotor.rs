@@ -447,6 +447,22 @@ impl Dynamics for Quadrotor {
         &self.state
     }
 
+    fn reset(&mut self, state: State) -> Result<()> {
+        Quadrotor::reset(self, state)
+    }
+
+    fn params(&self) -> &QuadParams {
+        Quadrotor::params(self)
+    }
+
+    fn acceleration(&self) -> Vec3 {
+        Quadrotor::acceleration(self)
+    }
+
+    fn crashed(&self) -> bool {
+        Quadrotor::crashed(self)
+    }
+
     fn step(&mut self, cmd: &MotorCommand, dt: Real) -> Result<StepReport> {
         if !(dt.is_finite() && dt > 0.0) {
             return Err(Error::InvalidTimeStep(dt));

@@ -1,9 +1,9 @@
 //! The state estimate the controller consumes, and how sensors fill it.
 
+use quad_dynamics::State;
 use quad_dynamics::math::{Real, UnitQuat, Vec3, tilt_of};
 use quad_dynamics::prelude::Dynamics;
 use quad_dynamics::sensors::{Imu, ImuConfig, RangeScene, RangeSensor, RangeSensorConfig};
-use quad_dynamics::{Quadrotor, State};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -165,7 +165,12 @@ impl SensorEstimator {
     }
 
     /// Samples the sensors and updates the estimate; `dt` is the time since the last call.
-    pub fn update(&mut self, quad: &Quadrotor, scene: &RangeScene, dt: Real) -> StateEstimate {
+    pub fn update<D: Dynamics + ?Sized>(
+        &mut self,
+        quad: &D,
+        scene: &RangeScene,
+        dt: Real,
+    ) -> StateEstimate {
         let s = *quad.state();
         let imu = self.imu.measure(quad);
         let att_err = self.gauss(self.config.attitude_noise_std);

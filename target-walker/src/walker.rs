@@ -173,6 +173,13 @@ pub trait TargetMotion {
     fn finished(&self) -> bool {
         self.state().finished
     }
+
+    /// The point whose projection must stay in the camera's image, world frame, m
+    /// (default: halfway up the posed parts, above the ground point).
+    fn centre(&self) -> DVec3 {
+        let s = self.state();
+        DVec3::new(s.position.x, s.position.y, 0.5 * (s.min_z() + s.max_z()))
+    }
 }
 
 /// A person walking a path at exact arc length.
@@ -277,6 +284,12 @@ impl TargetMotion for Walker {
         self.cursor = 0;
         self.update_pose();
         Ok(())
+    }
+
+    /// The torso, at 0.68 of the standing height.
+    fn centre(&self) -> DVec3 {
+        let p = self.state.position;
+        DVec3::new(p.x, p.y, 0.68 * self.config.body.height)
     }
 
     fn step(&mut self, dt: f64) -> Result<()> {

@@ -1,16 +1,17 @@
 //! [`TrackingEnv`]: the paper's V-REP task made fast and reproducible (Sec. 3.2, 3.4, 4.1.1).
 
 use cam_render::glam::{Quat, Vec3};
-use cam_render::{Camera, CameraModel, CameraPose, CpuRenderer, Frame, GroundTexture, Scene};
+use cam_render::{Camera, CameraModel, CameraPose, Frame, Scene};
 use quad_dynamics::math::{Real, UnitQuat, Vec3 as DVec3N, yaw_of};
 use quad_dynamics::sensors::RangeScene;
-use quad_dynamics::{Dynamics, MotorCommand, QuadParams, Quadrotor, SimConfig, State};
-use quad_pid::{CascadedController, Controller, SensorEstimator, Setpoint};
+use quad_dynamics::{Dynamics, MotorCommand, State};
+use quad_pid::{Controller, SensorEstimator, Setpoint};
 use serde::Serialize;
-use target_walker::{TargetMotion, Walker};
+use target_walker::TargetMotion;
 
 use crate::error::{Error, Result};
 use crate::labels::log_motion_in_depth;
+use crate::parts::{Parts, body_primitives};
 use crate::reward::{polar, reward};
 use crate::scenario::{ActionMode, Prop, Scenario};
 
@@ -106,15 +107,17 @@ pub struct Step<'a> {
 
 /// The active-tracking environment: a quadrotor with its low-level PID, a walking person,
 /// the onboard camera.
+///
+/// Its four [`Parts`] are boxed traits: [`TrackingEnv::new`] builds the paper's,
+/// [`TrackingEnv::with_parts`] takes any.
 pub struct TrackingEnv {
     scenario: Scenario,
-    params: QuadParams,
-    quad: Quadrotor,
-    ctrl: CascadedController,
+    quad: Box<dyn Dynamics + Send>,
+    ctrl: Box<dyn Controller + Send>,
     estimator: SensorEstimator,
     range_scene: RangeScene,
-    walker: Walker,
-    camera: CpuRenderer,
+    walker: Box<dyn TargetMotion + Send>,
+    camera: Box<dyn Camera + Send>,
     scene: Scene,
     /// Ring of the last three frames; `newest` indexes O_t.
     frames: [Frame; 3],
@@ -134,19 +137,33 @@ impl std::fmt::Debug for TrackingEnv {
 }
 
 impl TrackingEnv {
-    /// An environment for `scenario`; call [`TrackingEnv::reset`] before stepping.
+    /// An environment for `scenario` with the paper's parts ([`Parts::paper`]); call
+    /// [`TrackingEnv::reset`] before stepping.
     pub fn new(scenario: Scenario) -> Result<Self> {
         scenario.validate()?;
-        let params = QuadParams::preset(&scenario.vehicle)?;
-        let sim = SimConfig {
-            substep: scenario.substep,
-            ..SimConfig::default()
-        };
-        let quad = Quadrotor::new(params.clone(), sim)?;
-        let ctrl = CascadedController::new(&params)?;
+        let parts = Parts::paper(&scenario)?;
+        Self::with_parts(scenario, parts)
+    }
+
+    /// An environment for `scenario` flown with `parts` (the scenario still sets the
+    /// control period, the action mode and scaling, the sensors, the props, the reward and
+    /// the termination tests). The camera's image size must be the scenario's.
+    pub fn with_parts(scenario: Scenario, parts: Parts) -> Result<Self> {
+        scenario.validate()?;
+        let Parts {
+            dynamics: quad,
+            controller: ctrl,
+            target: walker,
+            camera,
+        } = parts;
+        let c = camera.model().config;
+        if (c.width, c.height) != (scenario.camera.width, scenario.camera.height) {
+            return Err(Error::Config(format!(
+                "the camera renders {}x{} frames, the scenario's observations are {}x{}",
+                c.width, c.height, scenario.camera.width, scenario.camera.height
+            )));
+        }
         let estimator = SensorEstimator::new(scenario.sensors, 0)?;
-        let walker = Walker::new(scenario.effective_walker())?;
-        let camera = CpuRenderer::new(scenario.camera, GroundTexture::default())?;
         let mut scene = Scene::default();
         for p in &scenario.props {
             match *p {
@@ -169,7 +186,6 @@ impl TrackingEnv {
             end: None,
         };
         Ok(Self {
-            params,
             quad,
             ctrl,
             estimator,
@@ -225,9 +241,14 @@ impl TrackingEnv {
         self.quad.state()
     }
 
+    /// The vehicle.
+    pub fn dynamics(&self) -> &dyn Dynamics {
+        self.quad.as_ref()
+    }
+
     /// The target.
-    pub fn walker(&self) -> &Walker {
-        &self.walker
+    pub fn target(&self) -> &dyn TargetMotion {
+        self.walker.as_ref()
     }
 
     /// The newest frame.
@@ -269,8 +290,8 @@ impl TrackingEnv {
             p.y - self.scenario.start_distance * h.sin(),
             self.scenario.altitude,
         );
-        self.quad
-            .reset(State::hover_with_yaw(&self.params, start, h))?;
+        let hover = State::hover_with_yaw(self.quad.params(), start, h);
+        self.quad.reset(hover)?;
         self.ctrl.reset();
         self.step = 0;
         self.done = false;
@@ -315,7 +336,8 @@ impl TrackingEnv {
     }
 
     fn render_into(&mut self, slot: usize) -> Result<()> {
-        self.scene.set_target(&self.walker.state().parts);
+        self.scene
+            .set_target(body_primitives(&self.walker.state().parts));
         let pose = self.camera_pose();
         self.camera
             .render(&self.scene, &pose, &mut self.frames[slot])?;
@@ -356,14 +378,16 @@ impl TrackingEnv {
                     ..Setpoint::default()
                 };
                 for _ in 0..n {
-                    let est = self.estimator.update(&self.quad, &self.range_scene, h);
+                    let est = self
+                        .estimator
+                        .update(self.quad.as_ref(), &self.range_scene, h);
                     let cmd = self.ctrl.update(&est, &sp, h)?;
                     crashed |= self.quad.step(&cmd, h)?.crashed;
                 }
             }
             ActionMode::Motor => {
                 let u = [0, 1, 2, 3].map(|i| 0.5 * (action[i].clamp(-1.0, 1.0) as f64 + 1.0));
-                let cmd = MotorCommand::from_normalized_thrust(&self.params, u)?;
+                let cmd = MotorCommand::from_normalized_thrust(self.quad.params(), u)?;
                 for _ in 0..n {
                     crashed |= self.quad.step(&cmd, h)?.crashed;
                 }
@@ -413,12 +437,7 @@ impl TrackingEnv {
     /// Whether the target's centre (its torso, at 0.68 of its height) projects inside the
     /// image.
     fn target_centre_in_view(&self) -> bool {
-        let t = self.walker.state();
-        let c = Vec3::new(
-            t.position.x as f32,
-            t.position.y as f32,
-            (0.68 * self.walker.config().body.height) as f32,
-        );
+        let c = self.walker.centre().as_vec3();
         let model = self.camera.model();
         match model.project(&self.camera_pose(), c) {
             Some((u, v, _)) => {

@@ -4,6 +4,7 @@
 //!
 //! - [`scenario`]: scenario files;
 //! - [`env`](mod@env): the [`TrackingEnv`];
+//! - [`parts`]: the four swappable parts it composes ([`Parts`]);
 //! - [`vec_env`]: the threaded [`TrackingVecEnv`] ([`ppo_aux::VecEnv`]);
 //! - [`reward`]: Eq. 11 and 12;
 //! - [`labels`]: the motion-in-depth label (Eq. 18, 19);
@@ -23,6 +24,7 @@ pub mod error;
 pub mod eval;
 pub mod labels;
 pub mod oracle;
+pub mod parts;
 pub mod reward;
 pub mod rollout;
 pub mod scenario;
@@ -34,6 +36,7 @@ pub mod visualise;
 pub use env::{EndReason, Observation, Step, StepInfo, TrackingEnv};
 pub use error::{Error, Result};
 pub use oracle::{Oracle, OracleGains};
+pub use parts::Parts;
 pub use scenario::{ActionMode, Randomisation, Scenario};
 pub use spaces::BoxSpace;
 pub use vec_env::TrackingVecEnv;

@@ -34,8 +34,11 @@ enum ControllerKind {
     Oracle,
     /// KCF tracker + high-level PID (three-stage baseline).
     Kcf,
-    /// MIL tracker + high-level PID (three-stage baseline).
+    /// MIL tracker + high-level PID (three-stage baseline), fed the colour frame as
+    /// OpenCV's users feed it (it sums the blue channel).
     Mil,
+    /// The same, fed the grey frame (what an OpenCV user who converts to grey first gets).
+    MilGrey,
     /// A network trained with the paper's method (`--model`, default the shipped
     /// `models/learned.safetensors`), deterministic actions.
     Learned,
@@ -65,6 +68,14 @@ fn tracker(kind: TrackerKind) -> Box<dyn Tracker> {
     match kind {
         TrackerKind::Kcf => Box::new(Kcf::default()),
         TrackerKind::Mil => Box::new(Mil::default()),
+    }
+}
+
+/// OpenCV's MIL on the grey frame (BT.601 luma) instead of the colour frame's blue channel.
+fn grey_mil() -> tracking_bench::baselines::mil::MilParams {
+    tracking_bench::baselines::mil::MilParams {
+        image: tracking_bench::baselines::mil::MilImage::Luma,
+        ..Default::default()
     }
 }
 
@@ -159,11 +170,12 @@ enum Command {
         /// Scenario (its speed must be the paper's `random` profile).
         #[arg(long, default_value = "tracking-bench/scenarios/eval-25m.toml")]
         scenario: PathBuf,
-        /// Controllers, comma-separated (learned, distilled, kcf, mil, oracle, hover).
+        /// Controllers, comma-separated (learned, distilled, kcf, mil, mil-grey, oracle,
+        /// hover).
         #[arg(
             long,
             value_delimiter = ',',
-            default_value = "learned,distilled,kcf,mil,oracle,hover"
+            default_value = "learned,distilled,kcf,mil,mil-grey,oracle,hover"
         )]
         controllers: Vec<String>,
         /// Episodes per condition and controller (the paper: 10).
@@ -365,8 +377,20 @@ fn compare_command(
         controllers.retain(|c| c != "distilled");
     }
     for c in &controllers {
-        if !["learned", "distilled", "kcf", "mil", "oracle", "hover"].contains(&c.as_str()) {
-            bail!("unknown controller `{c}` (learned, distilled, kcf, mil, oracle, hover)");
+        if ![
+            "learned",
+            "distilled",
+            "kcf",
+            "mil",
+            "mil-grey",
+            "oracle",
+            "hover",
+        ]
+        .contains(&c.as_str())
+        {
+            bail!(
+                "unknown controller `{c}` (learned, distilled, kcf, mil, mil-grey, oracle, hover)"
+            );
         }
     }
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
@@ -406,6 +430,11 @@ fn compare_command(
                         )),
                         "mil" => Box::new(ThreeStageController::new(
                             Mil::default(),
+                            &sc,
+                            ThreeStageGains::default(),
+                        )),
+                        "mil-grey" => Box::new(ThreeStageController::new(
+                            Mil::new(grey_mil()),
                             &sc,
                             ThreeStageGains::default(),
                         )),
@@ -712,6 +741,11 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 )),
                 ControllerKind::Mil => Box::new(ThreeStageController::new(
                     Mil::default(),
+                    &sc,
+                    ThreeStageGains::default(),
+                )),
+                ControllerKind::MilGrey => Box::new(ThreeStageController::new(
+                    Mil::new(grey_mil()),
                     &sc,
                     ThreeStageGains::default(),
                 )),

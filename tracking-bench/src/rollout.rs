@@ -7,7 +7,6 @@ use serde::Serialize;
 use crate::env::{EndReason, TrackingEnv};
 use crate::error::{Error, Result};
 use crate::oracle::Oracle;
-use target_walker::TargetMotion;
 
 /// A high-level controller: from the environment (its frames, or for the oracle its true
 /// state) to the normalised action.
@@ -136,7 +135,7 @@ pub fn run_episode(
             r.frames.push(f.rgb.clone());
             let q = env.quad_state().position;
             r.quad.push((q.x, q.y));
-            let t = env.walker().state().position;
+            let t = env.target().state().position;
             r.target.push((t.x, t.y));
         }
     };

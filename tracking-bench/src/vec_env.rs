@@ -127,14 +127,36 @@ impl std::fmt::Debug for TrackingVecEnv {
 impl TrackingVecEnv {
     /// `n` environments of `scenario` on `threads` threads.
     pub fn new(scenario: &Scenario, n: usize, threads: usize) -> Result<Self> {
+        let envs = (0..n)
+            .map(|_| TrackingEnv::new(scenario.clone()))
+            .collect::<Result<Vec<_>>>()?;
+        Self::from_envs(envs, threads)
+    }
+
+    /// Environments built by the caller (with their own [`Parts`](crate::Parts), say) on
+    /// `threads` threads; they must share one scenario's observation and action shapes.
+    pub fn from_envs(envs: Vec<TrackingEnv>, threads: usize) -> Result<Self> {
+        let n = envs.len();
         if n == 0 || threads == 0 {
             return Err(crate::Error::Config(
                 "need at least one environment and one thread".into(),
             ));
         }
-        let slots = (0..n)
-            .map(|_| TrackingEnv::new(scenario.clone()).map(|env| Slot { env, episodes: 0 }))
-            .collect::<Result<Vec<_>>>()?;
+        let scenario = envs[0].scenario().clone();
+        let shape = |e: &TrackingEnv| {
+            let s = e.scenario();
+            (s.camera.width, s.camera.height, s.action)
+        };
+        if envs.iter().any(|e| shape(e) != shape(&envs[0])) {
+            return Err(crate::Error::Config(
+                "the environments differ in image size or action mode".into(),
+            ));
+        }
+        let slots: Vec<Slot> = envs
+            .into_iter()
+            .map(|env| Slot { env, episodes: 0 })
+            .collect();
+        let scenario = &scenario;
         let threads = threads.min(n);
         let pool = if threads == 1 {
             None

@@ -13,7 +13,6 @@ use serde::Serialize;
 use crate::env::TrackingEnv;
 use crate::error::{Error, Result};
 use crate::scenario::Scenario;
-use target_walker::TargetMotion;
 
 /// One step of a visualised episode.
 #[derive(Debug, Clone)]
@@ -56,7 +55,7 @@ pub fn record(net: &FastNet, scenario: &Scenario, seed: u64) -> Result<Vec<VisSt
         let action: Vec<f32> = mean.iter().map(|a| a.clamp(-1.0, 1.0)).collect();
         let rgb = env.frame().rgb.clone();
         let q = env.quad_state().position;
-        let p = env.walker().state().position;
+        let p = env.target().state().position;
         let s = env.step(&action)?;
         out.push(VisStep {
             rho_err: s.info.rho - rho_d,

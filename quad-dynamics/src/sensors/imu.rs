@@ -3,9 +3,9 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
+use crate::dynamics::Dynamics;
 use crate::error::{Error, Result};
 use crate::math::{Real, Vec3};
-use crate::quadrotor::Quadrotor;
 
 /// Noise model of the IMU: white Gaussian noise plus a constant bias on each axis.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -92,8 +92,8 @@ impl Imu {
     }
 
     /// Samples the IMU at the vehicle's current state (acceleration under its last command).
-    pub fn measure(&mut self, quad: &Quadrotor) -> ImuReading {
-        let s = crate::dynamics::Dynamics::state(quad);
+    pub fn measure<D: Dynamics + ?Sized>(&mut self, quad: &D) -> ImuReading {
+        let s = quad.state();
         let g = Vec3::new(0.0, 0.0, -quad.params().gravity);
         let f_world = quad.acceleration() - g;
         let c = self.config;
