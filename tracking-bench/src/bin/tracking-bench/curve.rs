@@ -1,0 +1,25 @@
+//! `tracking-bench curve`: redraws a run's learning curve (with the update's diagnostics) from its `metrics.jsonl`, without training.
+
+use std::path::PathBuf;
+
+/// The arguments of `tracking-bench curve`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// The run folder (or a folder holding a copied `metrics.jsonl`).
+    #[arg(long)]
+    pub run: PathBuf,
+    /// The PNG (default `<run>/learning_curve.png`).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+/// Runs the command.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let Args { run, out } = args;
+
+    let history = ppo_aux::metrics::read_jsonl(&run.join("metrics.jsonl"))?;
+    let png = out.unwrap_or_else(|| run.join("learning_curve.png"));
+    tracking_bench::train::plot_learning_curve(&history, &png)?;
+    println!("iterations={} png={}", history.len(), png.display());
+    Ok(())
+}

@@ -1,0 +1,39 @@
+//! `tracking-bench distill`: distils the privileged oracle into the camera network (DAgger: states the student visits, labelled with the oracle's commands; auxiliary losses on).
+
+use std::path::PathBuf;
+
+/// The arguments of `tracking-bench distill`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Run configuration (TOML; `tracking-bench/configs/distill.toml`).
+    #[arg(long, default_value = "tracking-bench/configs/distill.toml")]
+    pub config: PathBuf,
+    /// Output folder (metrics, checkpoints, learning curve).
+    #[arg(long, default_value = "runs/distill")]
+    pub out: PathBuf,
+    /// Continue from this checkpoint.
+    #[arg(long)]
+    pub resume: Option<PathBuf>,
+}
+
+/// Runs the command.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let Args {
+        config,
+        out,
+        resume,
+    } = args;
+
+    let cfg = tracking_bench::train::DistillRunConfig::from_path(&config)?;
+    let log = tracking_bench::train::distill(&cfg, &out, resume.as_deref(), true)?;
+    if let Some(m) = log.last() {
+        println!(
+            "iterations={} global_step={} episodic_length={} sps={:.1}",
+            m.iteration,
+            m.global_step,
+            m.episodic_length.map_or("-".into(), |r| format!("{r:.1}")),
+            m.sps
+        );
+    }
+    Ok(())
+}
