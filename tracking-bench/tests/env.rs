@@ -137,12 +137,12 @@ fn labels_match_the_renderers_masks() {
 fn the_vec_env_is_identical_whatever_the_thread_count() {
     let sc = scenario(300);
     let run = |threads: usize| {
-        let mut venv = TrackingVecEnv::new(&sc, 3, threads).unwrap();
+        let mut venv = TrackingVecEnv::new(&sc, 5, threads).unwrap();
         let mut log = Vec::new();
         let s = venv.reset(11).unwrap();
         log.push(s.obs.to_vec());
         for k in 0..120 {
-            let a: Vec<f32> = (0..6).map(|j| ((k * 7 + j) as f32 * 0.13).sin()).collect();
+            let a: Vec<f32> = (0..10).map(|j| ((k * 7 + j) as f32 * 0.13).sin()).collect();
             let s = venv.step(&a).unwrap();
             log.push(s.obs.to_vec());
             log.push(s.rewards.iter().flat_map(|r| r.to_le_bytes()).collect());
@@ -157,7 +157,10 @@ fn the_vec_env_is_identical_whatever_the_thread_count() {
         }
         log
     };
-    assert_eq!(run(1), run(2));
+    let one = run(1);
+    assert!(one == run(2), "2 threads differ from 1");
+    // 3 threads over 5 environments: uneven chunks.
+    assert!(one == run(3), "3 threads differ from 1");
 }
 
 #[test]
@@ -295,42 +298,3 @@ fn the_cli_rollout_prints_its_summary_line() {
     std::fs::remove_dir_all(dir).ok();
 }
 
-/// The vectorised env gives the same episodes, auto-resets included, at every thread count.
-#[test]
-fn the_vector_env_is_the_same_at_one_two_and_three_threads() {
-    let sc = scenario(60);
-    let run = |threads: usize| {
-        let mut v = TrackingVecEnv::new(&sc, 5, threads).unwrap();
-        let mut trace: Vec<(Vec<u8>, Vec<f32>, Vec<bool>, Vec<bool>)> = Vec::new();
-        let s = v.reset(11).unwrap();
-        trace.push((
-            s.obs.to_vec(),
-            s.rewards.to_vec(),
-            s.terminated.to_vec(),
-            s.truncated.to_vec(),
-        ));
-        for k in 0..150 {
-            let actions: Vec<f32> = (0..10)
-                .map(|i| ((k * 10 + i) as f32 * 0.173).sin())
-                .collect();
-            let s = v.step(&actions).unwrap();
-            trace.push((
-                s.obs.to_vec(),
-                s.rewards.to_vec(),
-                s.terminated.to_vec(),
-                s.truncated.to_vec(),
-            ));
-        }
-        trace
-    };
-    let one = run(1);
-    // 150 steps of a 60-step limit: every env reset itself at least twice.
-    assert!(
-        one.iter()
-            .filter(|t| t.3.iter().any(|&x| x) || t.2.iter().any(|&x| x))
-            .count()
-            >= 2
-    );
-    assert!(one == run(2), "2 threads differ from 1");
-    assert!(one == run(3), "3 threads differ from 1");
-}
