@@ -297,4 +297,3 @@ fn the_cli_rollout_prints_its_summary_line() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("short.toml"));
     std::fs::remove_dir_all(dir).ok();
 }
-
