@@ -197,8 +197,10 @@ fn main() -> anyhow::Result<()> {
         ),
         ("oracle", Box::new(Oracle::new(&sc, OracleGains::default()))),
     ];
-    // The shipped model, when run from the repository root.
-    match LearnedController::load(std::path::Path::new(DEFAULT_MODEL)) {
+    // The shipped model (found from any directory of a checkout).
+    match tracking_bench::train::shipped_model(DEFAULT_MODEL)
+        .and_then(|p| LearnedController::load(&p))
+    {
         Ok(c) => controllers.push(("learned", Box::new(c))),
         Err(e) => println!("learned: skipped ({e})"),
     }

@@ -610,6 +610,7 @@ mod tests {
             },
             network: rl_policy::TrackerNetConfig::default(),
             engine: Default::default(),
+            base_dir: None,
         };
         let sc = Scenario::default();
         let all = settings();

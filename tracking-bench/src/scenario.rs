@@ -184,6 +184,17 @@ impl Default for Scenario {
     }
 }
 
+/// The scenarios shipped inside the crate (name, TOML text): they load by name from any
+/// working directory, after `cargo install` too.
+pub const SHIPPED: [(&str, &str); 3] = [
+    ("train", include_str!("../scenarios/train.toml")),
+    ("eval-25m", include_str!("../scenarios/eval-25m.toml")),
+    (
+        "eval-25m-fixed-colours",
+        include_str!("../scenarios/eval-25m-fixed-colours.toml"),
+    ),
+];
+
 impl Scenario {
     /// Parses a scenario; errors name the key and the file (`what`).
     pub fn from_toml_str(text: &str, what: &str) -> Result<Self> {
@@ -206,6 +217,44 @@ impl Scenario {
             message: e.to_string(),
         })?;
         Self::from_toml_str(&text, &path.display().to_string())
+    }
+
+    /// A scenario shipped inside the crate, by name ([`SHIPPED`]); `None` for another name.
+    pub fn shipped(name: &str) -> Option<Result<Self>> {
+        SHIPPED
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|(n, text)| Self::from_toml_str(text, &format!("shipped scenario `{n}`")))
+    }
+
+    /// A scenario named by `spec`: a shipped name (`train`, `eval-25m`, ...: a bare name
+    /// without `.toml`), or a TOML file, a relative one taken relative to `base` when given
+    /// (the directory of the config file that names it) and to the working directory
+    /// otherwise. A bare name that is neither shipped nor a file is an error that lists the
+    /// shipped names.
+    pub fn load(spec: impl AsRef<Path>, base: Option<&Path>) -> Result<Self> {
+        let spec = spec.as_ref();
+        let bare = spec.components().count() == 1 && spec.extension().is_none();
+        if bare
+            && let Some(name) = spec.to_str()
+            && let Some(sc) = Self::shipped(name)
+        {
+            return sc;
+        }
+        let path = match base {
+            Some(b) if spec.is_relative() => b.join(spec),
+            _ => spec.to_path_buf(),
+        };
+        if bare && !path.exists() {
+            return Err(Error::Scenario {
+                file: spec.display().to_string(),
+                message: format!(
+                    "no shipped scenario of that name ({}) and no such file",
+                    SHIPPED.map(|(n, _)| n).join(", ")
+                ),
+            });
+        }
+        Self::from_path(path)
     }
 
     /// Checks the settings (and the walker's and camera's).

@@ -20,7 +20,8 @@ use crate::vec_env::TrackingVecEnv;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TrainConfig {
-    /// Scenario file, relative to the working directory.
+    /// The training scenario: a shipped name (`train`) or a TOML file, relative to this
+    /// config file's directory ([`Scenario::load`]).
     pub scenario: PathBuf,
     /// Actors N (Table 1: 2).
     #[serde(default = "two")]
@@ -39,6 +40,10 @@ pub struct TrainConfig {
     /// gradients; checkpoints load into either).
     #[serde(default)]
     pub engine: Engine,
+    /// The directory relative scenario paths are taken from (the config file's, set by
+    /// [`TrainConfig::from_path`]; `None`: the working directory).
+    #[serde(skip)]
+    pub base_dir: Option<PathBuf>,
 }
 
 /// The implementation of the network a run trains with.
@@ -68,7 +73,8 @@ impl TrainConfig {
     /// Reads and checks a TOML file.
     pub fn from_path(path: &Path) -> Result<Self> {
         let s = std::fs::read_to_string(path).map_err(|e| cfg_err(path, e))?;
-        let c: Self = toml::from_str(&s).map_err(|e| cfg_err(path, e))?;
+        let mut c: Self = toml::from_str(&s).map_err(|e| cfg_err(path, e))?;
+        c.base_dir = path.parent().map(Path::to_path_buf);
         c.ppo.validate()?;
         c.network.validate()?;
         if c.num_envs == 0 || c.threads == 0 {
@@ -79,7 +85,7 @@ impl TrainConfig {
 
     /// The scenario, checked against the network's action dimension.
     pub fn load_scenario(&self) -> Result<Scenario> {
-        let sc = Scenario::from_path(&self.scenario)?;
+        let sc = Scenario::load(&self.scenario, self.base_dir.as_deref())?;
         self.check_scenario(&sc)?;
         Ok(sc)
     }
@@ -101,7 +107,8 @@ impl TrainConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DistillRunConfig {
-    /// Scenario file, relative to the working directory.
+    /// The training scenario: a shipped name (`train`) or a TOML file, relative to this
+    /// config file's directory ([`Scenario::load`]).
     pub scenario: PathBuf,
     /// Actors.
     #[serde(default = "two")]
@@ -115,13 +122,17 @@ pub struct DistillRunConfig {
     /// The student network (velocity mode: the oracle teaches two commands).
     #[serde(default)]
     pub network: TrackerNetConfig,
+    /// The directory relative scenario paths are taken from (see [`TrainConfig::base_dir`]).
+    #[serde(skip)]
+    pub base_dir: Option<PathBuf>,
 }
 
 impl DistillRunConfig {
     /// Reads and checks a TOML file.
     pub fn from_path(path: &Path) -> Result<Self> {
         let s = std::fs::read_to_string(path).map_err(|e| cfg_err(path, e))?;
-        let c: Self = toml::from_str(&s).map_err(|e| cfg_err(path, e))?;
+        let mut c: Self = toml::from_str(&s).map_err(|e| cfg_err(path, e))?;
+        c.base_dir = path.parent().map(Path::to_path_buf);
         c.distill.validate()?;
         c.network.validate()?;
         if c.num_envs == 0 || c.threads == 0 {
@@ -145,7 +156,7 @@ pub fn distill(
     resume: Option<&Path>,
     progress: bool,
 ) -> Result<Vec<IterationMetrics>> {
-    let sc = Scenario::from_path(&cfg.scenario)?;
+    let sc = Scenario::load(&cfg.scenario, cfg.base_dir.as_deref())?;
     if sc.action != ActionMode::Velocity {
         return Err(Error::Config(
             "distillation needs a velocity-mode scenario (the oracle's commands)".into(),
@@ -436,12 +447,43 @@ pub fn plot_learning_curve(history: &[IterationMetrics], path: &Path) -> Result<
     Ok(())
 }
 
-/// The shipped paper-method model (`rollout --controller learned`, `compare`), relative to
-/// the repository root.
-pub const DEFAULT_MODEL: &str = "models/learned.safetensors";
+/// The shipped paper-method model's name (`models/learned.safetensors`).
+pub const DEFAULT_MODEL: &str = "learned";
 
-/// The shipped teacher-student model (`--controller distilled`).
-pub const DISTILLED_MODEL: &str = "models/distilled.safetensors";
+/// The shipped teacher-student model's name (`models/distilled.safetensors`).
+pub const DISTILLED_MODEL: &str = "distilled";
+
+/// The folders a shipped model is looked for in, in order: `$TRACKING_BENCH_MODELS`,
+/// `models/` under the working directory, and the `models/` of the checkout the binary was
+/// built from (so `cargo run` and `cargo install --path tracking-bench` find them from any
+/// directory).
+pub fn model_dirs() -> Vec<PathBuf> {
+    let mut v = Vec::new();
+    if let Some(d) = std::env::var_os("TRACKING_BENCH_MODELS") {
+        v.push(PathBuf::from(d));
+    }
+    v.push(PathBuf::from("models"));
+    v.push(Path::new(env!("CARGO_MANIFEST_DIR")).join("../models"));
+    v
+}
+
+/// The checkpoint of a shipped model by name (`learned`, `distilled`, ...), the first found
+/// in [`model_dirs`]; an error naming every folder searched otherwise.
+pub fn shipped_model(name: &str) -> Result<PathBuf> {
+    let dirs = model_dirs();
+    dirs.iter()
+        .map(|d| d.join(format!("{name}.safetensors")))
+        .find(|p| p.is_file())
+        .ok_or_else(|| {
+            Error::Config(format!(
+                "no shipped model `{name}` in {} (set TRACKING_BENCH_MODELS or pass --model)",
+                dirs.iter()
+                    .map(|d| d.display().to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ))
+        })
+}
 
 /// A trained network flying the task: deterministic actions (the Gaussian mean) on the
 /// last three frames.

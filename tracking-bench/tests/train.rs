@@ -267,3 +267,39 @@ fn the_shipped_models_match_their_configs_and_name_their_seeds() {
         }
     }
 }
+
+/// Scenarios load by shipped name from any directory, and a config's relative scenario
+/// path is taken from the config file's directory, not the working directory.
+#[test]
+fn scenarios_load_by_name_and_config_paths_are_config_relative() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    for (name, file) in [
+        ("train", "train"),
+        ("eval-25m", "eval-25m"),
+        ("eval-25m-fixed-colours", "eval-25m-fixed-colours"),
+    ] {
+        let by_name = tracking_bench::Scenario::load(name, None).unwrap();
+        let by_file =
+            tracking_bench::Scenario::from_path(format!("{root}/scenarios/{file}.toml")).unwrap();
+        assert_eq!(by_name, by_file, "{name}");
+    }
+    let err = tracking_bench::Scenario::load("no-such-scenario", None).unwrap_err();
+    assert!(err.to_string().contains("eval-25m"), "{err}");
+    // A config beside its own scenario file, loaded from elsewhere.
+    let dir = std::env::temp_dir().join(format!("tb-config-rel-{}", std::process::id()));
+    std::fs::create_dir_all(dir.join("sub")).unwrap();
+    std::fs::write(
+        dir.join("sub/mine.toml"),
+        "name = \"mine\"\nstep_limit = 77\n",
+    )
+    .unwrap();
+    std::fs::write(dir.join("run.toml"), "scenario = \"sub/mine.toml\"\n").unwrap();
+    let cfg = TrainConfig::from_path(&dir.join("run.toml")).unwrap();
+    let sc = cfg.load_scenario().unwrap();
+    assert_eq!((sc.name.as_str(), sc.step_limit), ("mine", 77));
+    std::fs::remove_dir_all(&dir).ok();
+    // The shipped models are found without a path.
+    let m = tracking_bench::train::shipped_model("learned").unwrap();
+    assert!(m.ends_with("models/learned.safetensors"), "{}", m.display());
+    assert!(tracking_bench::train::shipped_model("no-such-model").is_err());
+}

@@ -320,14 +320,44 @@ pub fn write_folder(seq: &Sequence, dir: &Path) -> Result<()> {
         .map_err(|e| io_err(&p, e))
 }
 
-/// Reads the PNG frames of a folder (sorted by file name) and its `gt.json` if present.
+/// Orders file names as people do: runs of digits by their value (`f_2` before `f_10`),
+/// the rest by character; equal keys fall back to the plain name.
+fn natural_key(name: &str) -> Vec<(u8, u128, String)> {
+    let mut key = Vec::new();
+    let mut rest = name;
+    while let Some(c) = rest.chars().next() {
+        let len = if c.is_ascii_digit() {
+            rest.find(|x: char| !x.is_ascii_digit())
+                .unwrap_or(rest.len())
+        } else {
+            rest.find(|x: char| x.is_ascii_digit())
+                .unwrap_or(rest.len())
+        };
+        let (run, tail) = rest.split_at(len);
+        key.push(match run.parse::<u128>() {
+            Ok(n) if c.is_ascii_digit() => (0, n, run.to_string()),
+            _ => (1, 0, run.to_string()),
+        });
+        rest = tail;
+    }
+    key
+}
+
+/// Reads the PNG frames of a folder (in natural order of their names: `f_2` before
+/// `f_10`) and its `gt.json` if present.
 pub fn read_folder(dir: &Path) -> Result<(Sequence, Option<Vec<Rect>>)> {
     let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
         .map_err(|e| io_err(dir, e))?
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.extension().is_some_and(|x| x.eq_ignore_ascii_case("png")))
         .collect();
-    files.sort();
+    files.sort_by_cached_key(|p| {
+        let name = p
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        (natural_key(&name), name)
+    });
     if files.is_empty() {
         return Err(io_err(dir, "no PNG frames"));
     }
@@ -374,4 +404,23 @@ pub fn read_folder(dir: &Path) -> Result<(Sequence, Option<Vec<Rect>>)> {
         None
     };
     Ok((seq, gt))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn frame_names_sort_naturally() {
+        let mut v = vec![
+            "f_10.png", "f_2.png", "f_1.png", "g_0.png", "f_02.png", "f_x.png",
+        ];
+        v.sort_by_key(|n| (natural_key(n), n.to_string()));
+        assert_eq!(
+            v,
+            [
+                "f_1.png", "f_02.png", "f_2.png", "f_10.png", "f_x.png", "g_0.png"
+            ]
+        );
+    }
 }

@@ -1,4 +1,5 @@
-//! `tracking-bench ablate`: fig.
+//! `tracking-bench ablate`: Fig. 5, every ablation setting trained for one budget and
+//! scored on validation seeds of the 25 m path.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -56,7 +57,7 @@ fn ablate_command(
         let train_sc = base.load_scenario()?;
         let opts = AblateOptions {
             base,
-            eval_scenario: Scenario::from_path(scenario)?,
+            eval_scenario: Scenario::load(scenario, None)?,
             seeds: seeds.to_vec(),
             iterations,
             episodes,
@@ -123,8 +124,8 @@ pub struct Args {
     /// Validation episodes per checkpoint.
     #[arg(long, default_value_t = 20)]
     pub episodes: usize,
-    /// Evaluation scenario.
-    #[arg(long, default_value = "tracking-bench/scenarios/eval-25m.toml")]
+    /// Evaluation scenario (a shipped name or a TOML file).
+    #[arg(long, default_value = "eval-25m")]
     pub scenario: PathBuf,
     /// Where runs keep checkpoints.
     #[arg(long, default_value = "runs/ablate")]

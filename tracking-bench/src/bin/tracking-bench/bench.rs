@@ -11,7 +11,7 @@ use tracking_bench::{Oracle, OracleGains, Scenario, TrackingVecEnv};
 /// The arguments of `tracking-bench bench`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// Scenario file (TOML); the paper's training scenario if absent.
+    /// Scenario (a shipped name or a TOML file); the paper's training scenario if absent.
     #[arg(long)]
     pub scenario: Option<PathBuf>,
     /// Seconds per measurement.
@@ -31,7 +31,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     } = args;
 
     let sc = match scenario {
-        Some(p) => Scenario::from_path(p)?,
+        Some(p) => Scenario::load(p, None)?,
         None => Scenario::default(),
     };
     if envs == 0 {

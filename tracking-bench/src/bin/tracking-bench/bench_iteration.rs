@@ -1,4 +1,5 @@
-//! `tracking-bench bench-iteration`: times one PPO iteration of the paper's network on the training task, stage by stage (environment, inference, update), with the process's peak memory.
+//! `tracking-bench bench-iteration`: one PPO iteration of the paper's network, timed stage
+//! by stage, with the peak memory.
 
 use std::path::PathBuf;
 

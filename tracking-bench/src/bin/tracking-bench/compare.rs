@@ -1,4 +1,5 @@
-//! `tracking-bench compare`: fig.
+//! `tracking-bench compare`: Fig. 8, every controller on the same episodes under the four
+//! randomness conditions.
 
 use std::path::PathBuf;
 
@@ -9,9 +10,12 @@ use tracking_bench::{Oracle, OracleGains, Scenario};
 
 use crate::{bar, grey_mil};
 
+/// `--controllers` when not given.
+const DEFAULT_CONTROLLERS: &str = "learned,distilled,kcf,mil,mil-grey,oracle,hover";
+
 fn compare_command(
-    model: &std::path::Path,
-    distilled: &std::path::Path,
+    model: Option<&std::path::Path>,
+    distilled: Option<&std::path::Path>,
     scenario: &std::path::Path,
     mut controllers: Vec<String>,
     episodes: usize,
@@ -19,15 +23,26 @@ fn compare_command(
     out: &std::path::Path,
 ) -> anyhow::Result<()> {
     use tracking_bench::compare::{CompareRow, Condition, csv, markdown, plot, run_controller};
-    let base = Scenario::from_path(scenario)?;
+    let base = Scenario::load(scenario, None)?;
     let seed = seed.unwrap_or(base.seed);
     if episodes == 0 {
         bail!("--episodes must be at least 1");
     }
-    let default_list = controllers.join(",") == "learned,distilled,kcf,mil,oracle,hover";
-    if default_list && !distilled.exists() {
+    use tracking_bench::train::{DEFAULT_MODEL, DISTILLED_MODEL, shipped_model};
+    let default_list = controllers.join(",") == DEFAULT_CONTROLLERS;
+    let model = match model {
+        Some(m) => m.to_path_buf(),
+        None if controllers.iter().any(|c| c == "learned") => shipped_model(DEFAULT_MODEL)?,
+        None => PathBuf::new(),
+    };
+    let distilled = match distilled {
+        Some(m) => Some(m.to_path_buf()),
+        None => shipped_model(DISTILLED_MODEL).ok(),
+    };
+    if default_list && distilled.is_none() {
         controllers.retain(|c| c != "distilled");
     }
+    let distilled = distilled.unwrap_or_default();
     for c in &controllers {
         if ![
             "learned",
@@ -54,8 +69,8 @@ fn compare_command(
     let nets: Vec<(String, rl_policy::FastNet)> = controllers
         .iter()
         .filter_map(|c| match c.as_str() {
-            "learned" => Some((c.clone(), load(model))),
-            "distilled" => Some((c.clone(), load(distilled))),
+            "learned" => Some((c.clone(), load(&model))),
+            "distilled" => Some((c.clone(), load(&distilled))),
             _ => None,
         })
         .map(|(c, n)| n.map(|n| (c, n)))
@@ -150,15 +165,15 @@ fn compare_command(
 /// The arguments of `tracking-bench compare`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// The paper-method model (`learned`).
-    #[arg(long, default_value = tracking_bench::train::DEFAULT_MODEL)]
-    pub model: PathBuf,
-    /// The teacher-student model (`distilled`); skipped when the file is absent and
-    /// the controller was not asked for by name.
-    #[arg(long, default_value = tracking_bench::train::DISTILLED_MODEL)]
-    pub distilled: PathBuf,
+    /// The paper-method model (default: the shipped `learned`).
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// The teacher-student model (default: the shipped `distilled`; skipped when it is
+    /// absent and the controller was not asked for by name).
+    #[arg(long)]
+    pub distilled: Option<PathBuf>,
     /// Scenario (its speed must be the paper's `random` profile).
-    #[arg(long, default_value = "tracking-bench/scenarios/eval-25m.toml")]
+    #[arg(long, default_value = "eval-25m")]
     pub scenario: PathBuf,
     /// Controllers, comma-separated (learned, distilled, kcf, mil, mil-grey, oracle,
     /// hover).
@@ -192,8 +207,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         out,
     } = args;
     compare_command(
-        &model,
-        &distilled,
+        model.as_deref(),
+        distilled.as_deref(),
         &scenario,
         controllers,
         episodes,

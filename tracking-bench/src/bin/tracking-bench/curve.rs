@@ -1,4 +1,4 @@
-//! `tracking-bench curve`: redraws a run's learning curve (with the update's diagnostics) from its `metrics.jsonl`, without training.
+//! `tracking-bench curve`: a run's learning curve redrawn from its `metrics.jsonl`.
 
 use std::path::PathBuf;
 

@@ -1,4 +1,5 @@
-//! `tracking-bench distill`: distils the privileged oracle into the camera network (DAgger: states the student visits, labelled with the oracle's commands; auxiliary losses on).
+//! `tracking-bench distill`: the privileged oracle distilled into the camera network
+//! (DAgger).
 
 use std::path::PathBuf;
 

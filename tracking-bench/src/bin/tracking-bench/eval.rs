@@ -1,4 +1,5 @@
-//! `tracking-bench eval`: scores checkpoints on a seed split of a scenario (validation seeds to choose a checkpoint, test seeds to report it): a CSV row per checkpoint with 95% intervals and an evaluation-curve PNG against wall-clock and env steps.
+//! `tracking-bench eval`: checkpoints scored on a seed split of a scenario, as a CSV and an
+//! evaluation-curve PNG.
 
 use std::path::PathBuf;
 
@@ -23,7 +24,7 @@ fn eval_command(
     if episodes == 0 {
         bail!("--episodes must be at least 1");
     }
-    let sc = Scenario::from_path(scenario)?;
+    let sc = Scenario::load(scenario, None)?;
     let csv = out.unwrap_or_else(|| {
         run.cloned()
             .unwrap_or_else(|| PathBuf::from("out/eval"))
@@ -132,8 +133,8 @@ pub struct Args {
     /// Checkpoints to score (instead of, or beside, `--run`'s).
     #[arg(long, num_args = 1..)]
     pub checkpoints: Vec<PathBuf>,
-    /// Scenario file.
-    #[arg(long, default_value = "tracking-bench/scenarios/train.toml")]
+    /// Scenario: a shipped name or a TOML file.
+    #[arg(long, default_value = "train")]
     pub scenario: PathBuf,
     /// Seed split.
     #[arg(long, value_enum, default_value = "validation")]

@@ -1,4 +1,5 @@
-//! `tracking-bench make-sequence`: writes a tracking sequence with ground truth (PNG frames and `gt.json`).
+//! `tracking-bench make-sequence`: a tracking sequence with ground truth (PNG frames and
+//! `gt.json`).
 
 use std::path::PathBuf;
 
@@ -28,7 +29,7 @@ pub struct Args {
     pub frames: usize,
     /// Scenario of person sequences (one palette per episode is forced: a passive
     /// tracker cannot follow colours that change at every step).
-    #[arg(long, default_value = "tracking-bench/scenarios/train.toml")]
+    #[arg(long, default_value = "train")]
     pub scenario: PathBuf,
     /// Output folder.
     #[arg(long)]
@@ -54,7 +55,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             seed,
         ),
         SequenceKind::Person => {
-            let mut sc = Scenario::from_path(&scenario)?;
+            let mut sc = Scenario::load(&scenario, None)?;
             sc.walker.appearance = target_walker::Appearance::RandomPerEpisode;
             person(&sc, seed, frames)?
         }

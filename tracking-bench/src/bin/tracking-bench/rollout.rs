@@ -38,8 +38,8 @@ pub struct Args {
     /// Which controller.
     #[arg(long, value_enum, default_value = "oracle")]
     pub controller: ControllerKind,
-    /// Scenario file (TOML).
-    #[arg(long, default_value = "tracking-bench/scenarios/train.toml")]
+    /// Scenario: a shipped name (train, eval-25m, eval-25m-fixed-colours) or a TOML file.
+    #[arg(long, default_value = "train")]
     pub scenario: PathBuf,
     /// Number of episodes.
     #[arg(long, default_value_t = 10)]
@@ -72,7 +72,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         model,
     } = args;
 
-    let sc = Scenario::from_path(&scenario)?;
+    let sc = Scenario::load(&scenario, None)?;
     let seed = seed.unwrap_or(sc.seed);
     let mut env = TrackingEnv::new(sc.clone())?;
     let mut ctrl: Box<dyn HighLevel> = match controller {
@@ -93,13 +93,21 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             ThreeStageGains::default(),
         )),
         ControllerKind::Learned => {
-            let m = model.unwrap_or_else(|| PathBuf::from(tracking_bench::train::DEFAULT_MODEL));
+            let m = match model {
+                Some(m) => m,
+                None => tracking_bench::train::shipped_model(tracking_bench::train::DEFAULT_MODEL)?,
+            };
             Box::new(
                 LearnedController::load(&m).with_context(|| format!("loading {}", m.display()))?,
             )
         }
         ControllerKind::Distilled => {
-            let m = model.unwrap_or_else(|| PathBuf::from(tracking_bench::train::DISTILLED_MODEL));
+            let m = match model {
+                Some(m) => m,
+                None => {
+                    tracking_bench::train::shipped_model(tracking_bench::train::DISTILLED_MODEL)?
+                }
+            };
             Box::new(
                 LearnedController::load(&m).with_context(|| format!("loading {}", m.display()))?,
             )

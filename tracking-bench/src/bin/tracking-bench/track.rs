@@ -1,4 +1,5 @@
-//! `tracking-bench track`: runs a passive tracker over a folder of PNG frames and writes the boxes as JSON; with a `gt.json` in the folder, also scores them.
+//! `tracking-bench track`: a passive tracker over a folder of PNG frames, its boxes as JSON
+//! (scored against a `gt.json` when there is one).
 
 use std::path::PathBuf;
 

@@ -1,4 +1,4 @@
-//! `tracking-bench visualise`: figs.
+//! `tracking-bench visualise`: Figs. 9-13 from one test episode.
 
 use std::path::PathBuf;
 
@@ -10,11 +10,11 @@ use tracking_bench::{Scenario, TrackingEnv};
 /// The arguments of `tracking-bench visualise`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// The network (default: the shipped paper-method model).
-    #[arg(long, default_value = tracking_bench::train::DEFAULT_MODEL)]
-    pub model: PathBuf,
+    /// The network (default: the shipped paper-method model, `learned`).
+    #[arg(long)]
+    pub model: Option<PathBuf>,
     /// Scenario (the paper: the 25 m path, colours and speed random every step).
-    #[arg(long, default_value = "tracking-bench/scenarios/eval-25m.toml")]
+    #[arg(long, default_value = "eval-25m")]
     pub scenario: PathBuf,
     /// Episode seed (default: the first test seed of the scenario).
     #[arg(long)]
@@ -34,7 +34,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     } = args;
 
     use tracking_bench::visualise::{record, write_figures};
-    let sc = Scenario::from_path(&scenario)?;
+    let sc = Scenario::load(&scenario, None)?;
+    let model = match model {
+        Some(m) => m,
+        None => tracking_bench::train::shipped_model(tracking_bench::train::DEFAULT_MODEL)?,
+    };
     let seed = seed.unwrap_or(sc.seed + tracking_bench::eval::Split::Test.offset());
     let (net, _) =
         rl_policy::FastNet::load(&model).with_context(|| format!("loading {}", model.display()))?;
