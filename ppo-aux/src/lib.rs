@@ -13,8 +13,9 @@
 //! - [`optim`]: [`Adam`] with inspectable moments, gradient-norm clipping.
 //! - [`metrics`]: per-iteration metrics with CleanRL's names, JSONL and CSV.
 //! - [`run`]: the run loop with checkpoints and a progress bar.
-//! - [`blob`]: a tiny image environment and policy for tests and examples.
 
+/// Test and bench fixtures (a toy blob-chasing task), not part of the API.
+#[doc(hidden)]
 pub mod blob;
 pub mod buffer;
 pub mod config;

@@ -41,9 +41,7 @@ pub fn value_loss(
 /// `sigmoid(Z)` against the mask over its pixels, summed over the frames, averaged over
 /// the batch. `logits` and `masks` are `(B, frames, H, W)`.
 pub fn segmentation_loss(logits: &Tensor, masks: &Tensor) -> Result<Tensor> {
-    // Stable BCE with logits: max(x, 0) - x g + ln(1 + exp(-|x|)).
-    let per =
-        ((logits.relu()? - logits.mul(masks)?)? + (logits.abs()?.neg()?.exp()? + 1.0)?.log()?)?;
+    let per = rl_policy::loss::bce_with_logits(logits, masks)?;
     let per_frame = per.flatten_from(2)?.mean(D::Minus1)?; // (B, frames)
     Ok(per_frame.sum(D::Minus1)?.mean_all()?)
 }

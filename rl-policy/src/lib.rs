@@ -10,9 +10,9 @@
 //! - [`batch_norm`]: [`BatchNorm2d`] with train and eval modes.
 //! - [`layers`]: [`Conv2d`] and [`Linear`].
 //! - [`init`]: seeded orthogonal and fan-in initialisation.
+//! - [`loss`]: the binary cross-entropy shared with `ppo-aux`.
 //! - [`checkpoint`]: safetensors + JSON sidecar, atomic writes, typed load errors.
 //! - [`obs`]: `u8` frame stacks to input tensors.
-//! - [`train_step`]: the stand-in training step of the PyTorch reference bench, Adam, BCE.
 
 pub mod batch_norm;
 pub mod checkpoint;
@@ -22,9 +22,12 @@ pub mod fast;
 pub mod gaussian;
 pub mod init;
 pub mod layers;
+pub mod loss;
 pub mod net;
 pub mod obs;
 pub mod policy;
+/// Bench fixtures (the stand-in training step of the speed comparison), not part of the API.
+#[doc(hidden)]
 pub mod train_step;
 
 pub use batch_norm::{BatchNorm2d, BnMode};

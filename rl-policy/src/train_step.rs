@@ -106,19 +106,11 @@ pub fn bench_step(net: &impl Policy, opt: &mut AdamW, batch: &BenchBatch) -> Res
     let w = out.w.as_ref().ok_or_else(|| missing("W"))?;
     let loss = (mse(&out.mean, &batch.actions)?
         + mse(&out.value, &batch.values)?
-        + bce_with_logits(z, &batch.masks)?
+        + crate::loss::bce_with_logits(z, &batch.masks)?.mean_all()?
         + mse(w, &batch.w)?)?;
     let grads = loss.backward()?;
     opt.step(&grads)?;
     Ok(loss.to_dtype(DType::F32)?.to_scalar()?)
-}
-
-/// Mean binary cross-entropy of `sigmoid(logits)` against `targets`, in the stable form
-/// `max(x, 0) - x t + ln(1 + exp(-|x|))`.
-pub fn bce_with_logits(logits: &Tensor, targets: &Tensor) -> Result<Tensor> {
-    let relu = logits.relu()?;
-    let soft = (logits.abs()?.neg()?.exp()? + 1.0)?.log()?;
-    Ok(((relu - logits.mul(targets)?)? + soft)?.mean_all()?)
 }
 
 /// Peak resident memory of this process so far (`VmHWM`), MB; `None` where `/proc` is

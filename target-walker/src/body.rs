@@ -59,7 +59,9 @@ impl Shape {
         }
     }
 
-    /// The shape as a parry3d shape with its pose, for collision and visibility queries.
+    /// The shape as a parry3d shape with its pose, for collision and visibility queries
+    /// (the `parry` feature).
+    #[cfg(feature = "parry")]
     pub fn to_parry(&self) -> (parry3d_f64::math::Pose, parry3d_f64::shape::SharedShape) {
         use parry3d_f64::math::{Pose, Rot3, Vector};
         use parry3d_f64::shape::SharedShape;

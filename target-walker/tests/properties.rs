@@ -247,6 +247,7 @@ fn toml_round_trip_and_schedule_speeds() {
     assert_eq!(w.state().speed, 0.4);
 }
 
+#[cfg(feature = "parry")]
 #[test]
 fn shapes_convert_to_parry() {
     let w = Walker::new(WalkerConfig::default()).unwrap();

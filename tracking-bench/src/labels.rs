@@ -15,7 +15,6 @@ pub fn log_motion_in_depth(
     out: &mut [f32],
 ) {
     debug_assert_eq!(out.len(), out_h * out_w);
-    let (w, h) = (t.width as usize, t.height as usize);
     let min_prev = t_minus_2.target_depth().map(|(_, min)| min);
     out.iter_mut().for_each(|v| *v = 0.0);
     let Some(d0) = min_prev else { return };
@@ -33,6 +32,27 @@ pub fn log_motion_in_depth(
         // Large label maps are unusual; fall back to an exact but allocating path.
         return large(t, d0, out_h, out_w, out);
     };
+    cell_means(t, d0, out_h, out_w, sum, count, out);
+}
+
+fn large(t: &Frame, d0: f32, out_h: usize, out_w: usize, out: &mut [f32]) {
+    let mut sum = vec![0.0f32; out_h * out_w];
+    let mut count = vec![0u32; out_h * out_w];
+    cell_means(t, d0, out_h, out_w, &mut sum, &mut count, out);
+}
+
+/// `out` = ln of the mean tau of each cell, accumulated in `sum` and `count` (zeroed,
+/// `out_h * out_w` long).
+fn cell_means(
+    t: &Frame,
+    d0: f32,
+    out_h: usize,
+    out_w: usize,
+    sum: &mut [f32],
+    count: &mut [u32],
+    out: &mut [f32],
+) {
+    let (w, h) = (t.width as usize, t.height as usize);
     for y in 0..h {
         let cy = y * out_h / h;
         for x in 0..w {
@@ -44,23 +64,6 @@ pub fn log_motion_in_depth(
         }
     }
     for ((o, s), n) in out.iter_mut().zip(sum.iter()).zip(count.iter()) {
-        *o = if *n > 0 { (s / *n as f32).ln() } else { 0.0 };
-    }
-}
-
-fn large(t: &Frame, d0: f32, out_h: usize, out_w: usize, out: &mut [f32]) {
-    let (w, h) = (t.width as usize, t.height as usize);
-    let mut sum = vec![0.0f32; out_h * out_w];
-    let mut count = vec![0u32; out_h * out_w];
-    for y in 0..h {
-        for x in 0..w {
-            let c = (y * out_h / h) * out_w + x * out_w / w;
-            let k = y * w + x;
-            sum[c] += if t.mask[k] != 0 { t.depth[k] / d0 } else { 1.0 };
-            count[c] += 1;
-        }
-    }
-    for ((o, s), n) in out.iter_mut().zip(&sum).zip(&count) {
         *o = if *n > 0 { (s / *n as f32).ln() } else { 0.0 };
     }
 }

@@ -21,6 +21,8 @@ pub mod fft2;
 pub mod kcf;
 pub mod mil;
 pub mod sequence;
+/// Instruction-set dispatch; its switch is a test fixture, not part of the API.
+#[doc(hidden)]
 pub mod simd;
 pub mod three_stage;
 pub mod tracker;

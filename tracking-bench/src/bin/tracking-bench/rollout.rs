@@ -113,10 +113,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             )
         }
         ControllerKind::Hover => Box::new(tracking_bench::rollout::Hover {
-            action_dim: match sc.action {
-                tracking_bench::scenario::ActionMode::Velocity => 2,
-                tracking_bench::scenario::ActionMode::Motor => 4,
-            },
+            action_dim: sc.action.dim(),
         }),
     };
     let pb = bar(episodes as u64, "episodes");
