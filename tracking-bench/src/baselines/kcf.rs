@@ -229,7 +229,7 @@ impl Kcf {
         };
         let k = self.params.compressed_size;
         let (vals, vecs) = if first || self.proj.len() != 10 * k {
-            jacobi_eigen(blended)
+            symmetric_eigen(blended)
         } else {
             // The covariance moves slowly: refine the previous dominant subspace.
             subspace_iteration(&blended, &self.proj, k)
@@ -533,53 +533,14 @@ fn subspace_iteration(a: &[f64; 100], start: &[f32], k: usize) -> ([f64; 10], [f
     (vals, q)
 }
 
-/// Eigen-decomposition of a symmetric 10x10 matrix by cyclic Jacobi rotations: the
+/// Eigen-decomposition of a symmetric 10x10 matrix (nalgebra's symmetric QR): the
 /// eigenvalues and the eigenvectors as columns (row-major).
-fn jacobi_eigen(mut a: [f64; 100]) -> ([f64; 10], [f64; 100]) {
-    const N: usize = 10;
-    let mut v = [0f64; 100];
-    for i in 0..N {
-        v[i * N + i] = 1.0;
-    }
-    for _sweep in 0..50 {
-        let off: f64 = (0..N)
-            .flat_map(|p| (0..N).filter(move |&q| q != p).map(move |q| (p, q)))
-            .map(|(p, q)| a[p * N + q] * a[p * N + q])
-            .sum();
-        let diag: f64 = (0..N).map(|i| a[i * N + i] * a[i * N + i]).sum();
-        if off <= 1e-24 * diag || off < 1e-300 {
-            break;
-        }
-        for p in 0..N {
-            for q in p + 1..N {
-                let apq = a[p * N + q];
-                if apq.abs() < 1e-300 {
-                    continue;
-                }
-                let theta = (a[q * N + q] - a[p * N + p]) / (2.0 * apq);
-                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
-                let t = if theta == 0.0 { 1.0 } else { t };
-                let c = 1.0 / (t * t + 1.0).sqrt();
-                let s = t * c;
-                for k in 0..N {
-                    let (akp, akq) = (a[k * N + p], a[k * N + q]);
-                    a[k * N + p] = c * akp - s * akq;
-                    a[k * N + q] = s * akp + c * akq;
-                }
-                for k in 0..N {
-                    let (apk, aqk) = (a[p * N + k], a[q * N + k]);
-                    a[p * N + k] = c * apk - s * aqk;
-                    a[q * N + k] = s * apk + c * aqk;
-                }
-                for k in 0..N {
-                    let (vkp, vkq) = (v[k * N + p], v[k * N + q]);
-                    v[k * N + p] = c * vkp - s * vkq;
-                    v[k * N + q] = s * vkp + c * vkq;
-                }
-            }
-        }
-    }
-    (std::array::from_fn(|i| a[i * N + i]), v)
+fn symmetric_eigen(a: [f64; 100]) -> ([f64; 10], [f64; 100]) {
+    let e = nalgebra::SymmetricEigen::new(nalgebra::SMatrix::<f64, 10, 10>::from_row_slice(&a));
+    (
+        std::array::from_fn(|i| e.eigenvalues[i]),
+        std::array::from_fn(|i| e.eigenvectors[(i / 10, i % 10)]),
+    )
 }
 
 simd::dispatched! {
@@ -940,7 +901,7 @@ mod tests {
     }
 
     #[test]
-    fn jacobi_recovers_a_known_spectrum() {
+    fn the_eigen_decomposition_recovers_a_known_spectrum() {
         // A = Q diag(1..10) Q^T for a rotation Q in the (0, 1) and (2, 5) planes.
         let mut a = [0f64; 100];
         for i in 0..10 {
@@ -950,7 +911,7 @@ mod tests {
         a[10] = 0.5;
         a[2 * 10 + 5] = -0.3;
         a[5 * 10 + 2] = -0.3;
-        let (vals, vecs) = jacobi_eigen(a);
+        let (vals, vecs) = symmetric_eigen(a);
         for j in 0..10 {
             // A v = lambda v.
             for r in 0..10 {
