@@ -1,0 +1,194 @@
+//! The engine behind a [`FastNet`]: per-worker scratch, the rollout frame cache, and the
+//! forward and backward sweeps over chunks of frames and samples.
+
+#[allow(unused_imports)]
+use super::*;
+
+/// One worker's scratch.
+pub(super) struct Worker {
+    pub(super) sp: SpatialScratch,
+    pub(super) tp: TemporalScratch,
+}
+
+/// Z of recently encoded frames, for rollouts (evaluation mode only).
+#[derive(Default)]
+pub(super) struct FrameCache {
+    /// The encoder's parameters and batch-norm statistics the entries were made with.
+    pub(super) key: Vec<u32>,
+    pub(super) frames: Vec<f32>,
+    pub(super) z: Vec<f32>,
+    pub(super) index: HashMap<u64, Vec<usize>>,
+}
+
+pub(super) struct Engine {
+    pub(super) cfg: TrackerNetConfig,
+    pub(super) d: Dims,
+    pub(super) layout: ParamLayout,
+    pub(super) to: TOffsets,
+    pub(super) enc_range: std::ops::Range<usize>,
+    pub(super) running: Mutex<(Vec<f32>, Vec<f32>)>,
+    pub(super) workers: Mutex<Vec<Worker>>,
+    /// Large buffers kept between calls: allocating (and page-faulting) ~170 MB per
+    /// 640-sample update cost more than a tenth of it.
+    pub(super) pool: Mutex<Vec<Vec<f32>>>,
+    pub(super) cache: Mutex<FrameCache>,
+    pub(super) options: Mutex<FastOptions>,
+}
+
+pub(super) fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    // A worker that panicked cannot leave these in a state that matters: every use
+    // overwrites what it reads.
+    m.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+pub(super) fn frame_hash(x: &[f32]) -> u64 {
+    let mut h = [
+        0x9E37_79B9_7F4A_7C15u64,
+        0xC2B2_AE3D_27D4_EB4F,
+        0x1656_67B1_9E37_79F9,
+        0x27D4_EB2F_1656_67C5,
+    ];
+    for (i, chunk) in x.chunks(4).enumerate() {
+        for (j, v) in chunk.iter().enumerate() {
+            h[j] = (h[j] ^ v.to_bits() as u64)
+                .wrapping_mul(0x100_0000_01B3)
+                .rotate_left(17);
+        }
+        if i % 64 == 63 {
+            h[0] = h[0].wrapping_add(h[3]);
+        }
+    }
+    h[0] ^ h[1].rotate_left(7) ^ h[2].rotate_left(23) ^ h[3].rotate_left(41)
+}
+
+impl Engine {
+    pub(super) fn new(cfg: TrackerNetConfig) -> Self {
+        let d = Dims::new(&cfg);
+        let layout = ParamLayout::new(&cfg);
+        let s = |n: &str| layout.r(n).start;
+        let to = TOffsets {
+            w4a: s("conv4a.weight"),
+            b4a: s("conv4a.bias"),
+            w4b: s("conv4b.weight"),
+            b4b: s("conv4b.bias"),
+            fc1: s("fc1.weight"),
+            fc1b: s("fc1.bias"),
+            a0: s("actor.0.weight"),
+            a0b: s("actor.0.bias"),
+            a2: s("actor.2.weight"),
+            a2b: s("actor.2.bias"),
+            a4: s("actor.4.weight"),
+            a4b: s("actor.4.bias"),
+            c0: s("critic.0.weight"),
+            c0b: s("critic.0.bias"),
+            c2: s("critic.2.weight"),
+            c2b: s("critic.2.bias"),
+        };
+        let enc: Vec<_> = layout
+            .slots
+            .iter()
+            .filter(|s| s.name.starts_with("enc."))
+            .collect();
+        let enc_range = enc[0].offset..enc[enc.len() - 1].offset + enc[enc.len() - 1].len;
+        let c = cfg.encoder_channels;
+        Self {
+            cfg,
+            d,
+            layout,
+            to,
+            enc_range,
+            running: Mutex::new((vec![0.0; c], vec![1.0; c])),
+            workers: Mutex::new(Vec::new()),
+            pool: Mutex::new(Vec::new()),
+            cache: Mutex::new(FrameCache::default()),
+            options: Mutex::new(FastOptions::default()),
+        }
+    }
+
+    pub(super) fn worker(&self) -> Worker {
+        lock(&self.workers).pop().unwrap_or_else(|| Worker {
+            sp: SpatialScratch::new(&self.d),
+            tp: TemporalScratch::new(&self.d, SAMPLE_CHUNK),
+        })
+    }
+
+    pub(super) fn give_back(&self, w: Worker) {
+        lock(&self.workers).push(w);
+    }
+
+    /// A zeroed buffer of `len` values, reusing a pooled one where one is large enough.
+    pub(super) fn take(&self, len: usize) -> Vec<f32> {
+        let mut pool = lock(&self.pool);
+        let pick = pool
+            .iter()
+            .enumerate()
+            .filter(|(_, v)| v.capacity() >= len)
+            .min_by_key(|(_, v)| v.capacity())
+            .map(|(i, _)| i);
+        let mut v = match pick {
+            Some(i) => pool.swap_remove(i),
+            None => Vec::with_capacity(len),
+        };
+        drop(pool);
+        v.clear();
+        v.resize(len, 0.0);
+        v
+    }
+
+    /// Returns a buffer to the pool.
+    pub(super) fn give(&self, v: Vec<f32>) {
+        let mut pool = lock(&self.pool);
+        if pool.len() < 96 {
+            pool.push(v);
+        }
+    }
+
+    pub(super) fn tparams<'a>(&self, flat: &'a [f32]) -> TParams<'a> {
+        let g = |n: &str| &flat[self.layout.r(n)];
+        TParams {
+            w4a: g("conv4a.weight"),
+            b4a: g("conv4a.bias"),
+            w4b: g("conv4b.weight"),
+            b4b: g("conv4b.bias"),
+            fc1: g("fc1.weight"),
+            fc1b: g("fc1.bias"),
+            a0: g("actor.0.weight"),
+            a0b: g("actor.0.bias"),
+            a2: g("actor.2.weight"),
+            a2b: g("actor.2.bias"),
+            a4: g("actor.4.weight"),
+            a4b: g("actor.4.bias"),
+            c0: g("critic.0.weight"),
+            c0b: g("critic.0.bias"),
+            c2: g("critic.2.weight"),
+            c2b: g("critic.2.bias"),
+        }
+    }
+
+    /// The encoder's weights (batch-norm statistics set later).
+    pub(super) fn enc_params(&self, flat: &[f32]) -> EncParams {
+        let d = &self.d;
+        let g = |n: &str| flat[self.layout.r(n)].to_vec();
+        let w1 = g("enc.conv1a.weight");
+        let b1 = g("enc.conv1a.bias");
+        let mut w1aug = vec![0.0; d.c * d.k1];
+        for c in 0..d.c {
+            w1aug[c * d.k1..c * d.k1 + d.k1 - 1]
+                .copy_from_slice(&w1[c * (d.k1 - 1)..(c + 1) * (d.k1 - 1)]);
+            w1aug[c * d.k1 + d.k1 - 1] = b1[c];
+        }
+        EncParams {
+            w1aug,
+            gamma: g("enc.bn.weight"),
+            fc1: g("enc.ca.fc1.weight"),
+            fc1b: g("enc.ca.fc1.bias"),
+            fc2: g("enc.ca.fc2.weight"),
+            fc2b: g("enc.ca.fc2.bias"),
+            sa: g("enc.sa.conv.weight"),
+            sab: flat[self.layout.r("enc.sa.conv.bias")][0],
+            w3: g("enc.conv3b.weight"),
+            b3: flat[self.layout.r("enc.conv3b.bias")][0],
+            ..EncParams::default()
+        }
+    }
+}

@@ -1,0 +1,452 @@
+//! The candle custom op `(observations, flat parameters) -> packed outputs` and its
+//! hand-written backward pass.
+
+#[allow(unused_imports)]
+use super::*;
+
+/// What the forward pass leaves for the backward pass.
+pub(super) struct Saved {
+    pub(super) train: bool,
+    pub(super) b: usize,
+    pub(super) frames: Frames,
+    pub(super) z: Vec<f32>,
+    pub(super) enc: EncParams,
+    pub(super) acts: TActs,
+}
+
+/// The custom op: `(obs (B, f, C, H, W), flat params (P)) -> (B, out_width)`.
+pub(super) struct NetOp {
+    pub(super) engine: Arc<Engine>,
+    pub(super) mode: BnMode,
+    pub(super) saved: Mutex<Option<Saved>>,
+}
+
+pub(super) fn cpu_f32<'a>(
+    s: &'a CpuStorage,
+    l: &Layout,
+    what: &str,
+) -> candle_core::Result<&'a [f32]> {
+    match s {
+        CpuStorage::F32(v) => match l.contiguous_offsets() {
+            Some((a, b)) => Ok(&v[a..b]),
+            None => candle_core::bail!("fast net: {what} must be contiguous"),
+        },
+        _ => candle_core::bail!("fast net: {what} must be f32"),
+    }
+}
+
+pub(super) fn split_acts<'a>(acts: &'a mut TActs, d: &Dims, n: usize) -> Vec<TActsChunk<'a>> {
+    let na = d.tc * d.n4a * d.n4a;
+    acts.a4
+        .chunks_mut(n * na)
+        .zip(acts.w.chunks_mut(n * d.flat_w))
+        .zip(acts.feat.chunks_mut(n * d.fd))
+        .zip(acts.h0.chunks_mut(n * d.h0))
+        .zip(acts.h1.chunks_mut(n * d.h1))
+        .zip(acts.mean.chunks_mut(n * d.a))
+        .zip(acts.c1.chunks_mut(n * d.ch))
+        .zip(acts.value.chunks_mut(n))
+        .map(
+            |(((((((a4, w), feat), h0), h1), mean), c1), value)| TActsChunk {
+                a4,
+                w,
+                feat,
+                h0,
+                h1,
+                mean,
+                c1,
+                value,
+            },
+        )
+        .collect()
+}
+
+impl NetOp {
+    pub(super) fn run_forward(&self, obs: &[f32], flat: &[f32]) -> candle_core::Result<Vec<f32>> {
+        let e = &*self.engine;
+        let d = &e.d;
+        let per_frame = d.ci * d.hw;
+        let per_obs = d.f * per_frame;
+        if !obs.len().is_multiple_of(per_obs) || flat.len() != e.layout.len {
+            candle_core::bail!("fast net: bad input sizes {} / {}", obs.len(), flat.len());
+        }
+        let b = obs.len() / per_obs;
+        let options = *lock(&e.options);
+        let train = self.mode == BnMode::Train;
+        let frames = dedupe(obs, b, d.f, per_frame, options.share_frames);
+        let nu = frames.unique.len();
+        let frame = |u: usize| &obs[frames.unique[u] * per_frame..][..per_frame];
+        let mut enc = e.enc_params(flat);
+        let beta = flat[e.layout.r("enc.bn.bias")].to_vec();
+        // Batch-norm statistics: the running ones, or (training) the batch's, each distinct
+        // frame weighted by its occurrences.
+        if train {
+            let chunks: Vec<(Vec<f64>, Vec<f64>)> = (0..nu.div_ceil(FRAME_CHUNK))
+                .into_par_iter()
+                .map(|ci| {
+                    let mut w = e.worker();
+                    let (mut s1, mut s2) = (vec![0f64; d.c], vec![0f64; d.c]);
+                    for u in ci * FRAME_CHUNK..((ci + 1) * FRAME_CHUNK).min(nu) {
+                        spatial::conv_stats(
+                            d,
+                            &enc.w1aug,
+                            frame(u),
+                            &mut w.sp,
+                            frames.mult[u] as f64,
+                            &mut s1,
+                            &mut s2,
+                        );
+                    }
+                    e.give_back(w);
+                    (s1, s2)
+                })
+                .collect();
+            let (mut s1, mut s2) = (vec![0f64; d.c], vec![0f64; d.c]);
+            for (a, b2) in &chunks {
+                for c in 0..d.c {
+                    s1[c] += a[c];
+                    s2[c] += b2[c];
+                }
+            }
+            let count = (b * d.f * d.hw) as f64;
+            let mean: Vec<f64> = s1.iter().map(|s| s / count).collect();
+            let var: Vec<f64> = s2
+                .iter()
+                .zip(&mean)
+                .map(|(s, m)| (s / count - m * m).max(0.0))
+                .collect();
+            let mut run = lock(&e.running);
+            let unbias = count / (count - 1.0).max(1.0);
+            for c in 0..d.c {
+                run.0[c] = ((1.0 - BN_MOMENTUM) * run.0[c] as f64 + BN_MOMENTUM * mean[c]) as f32;
+                run.1[c] =
+                    ((1.0 - BN_MOMENTUM) * run.1[c] as f64 + BN_MOMENTUM * var[c] * unbias) as f32;
+            }
+            drop(run);
+            let mu: Vec<f32> = mean.iter().map(|&m| m as f32).collect();
+            let inv: Vec<f32> = var
+                .iter()
+                .map(|&v| 1.0 / (v as f32 + BN_EPS).sqrt())
+                .collect();
+            enc.set_stats(&mu, &inv, &beta);
+        } else {
+            let run = lock(&e.running);
+            let inv: Vec<f32> = run.1.iter().map(|&v| 1.0 / (v + BN_EPS).sqrt()).collect();
+            let mu = run.0.clone();
+            drop(run);
+            enc.set_stats(&mu, &inv, &beta);
+        }
+        // Z of every distinct frame: from the rollout cache where it holds the frame.
+        let mut z = e.take(nu * d.hw);
+        let mut have = vec![false; nu];
+        let use_cache = !train && options.cache_frames;
+        let mut hashes = Vec::new();
+        if use_cache {
+            let mut key: Vec<u32> = flat[e.enc_range.clone()]
+                .iter()
+                .map(|v| v.to_bits())
+                .collect();
+            key.extend(enc.mu.iter().chain(&enc.inv).map(|v| v.to_bits()));
+            let mut cache = lock(&e.cache);
+            if cache.key != key {
+                *cache = FrameCache {
+                    key,
+                    ..FrameCache::default()
+                };
+            }
+            hashes = (0..nu).map(|u| frame_hash(frame(u))).collect();
+            #[allow(clippy::needless_range_loop)]
+            for u in 0..nu {
+                if let Some(slots) = cache.index.get(&hashes[u]) {
+                    for &j in slots {
+                        if cache.frames[j * per_frame..(j + 1) * per_frame] == *frame(u) {
+                            z[u * d.hw..(u + 1) * d.hw]
+                                .copy_from_slice(&cache.z[j * d.hw..(j + 1) * d.hw]);
+                            have[u] = true;
+                            break;
+                        }
+                    }
+                }
+            }
+        }
+        z.par_chunks_mut(FRAME_CHUNK * d.hw)
+            .enumerate()
+            .for_each(|(ci, zc)| {
+                let lo = ci * FRAME_CHUNK;
+                if (lo..(lo + FRAME_CHUNK).min(nu)).all(|u| have[u]) {
+                    return;
+                }
+                let mut w = e.worker();
+                w.sp.want_argmax = false;
+                for (j, zu) in zc.chunks_mut(d.hw).enumerate() {
+                    if !have[lo + j] {
+                        spatial::forward(d, &enc, frame(lo + j), &mut w.sp, zu);
+                    }
+                }
+                e.give_back(w);
+            });
+        if use_cache {
+            let mut cache = lock(&e.cache);
+            cache.frames.clear();
+            cache.z.clear();
+            cache.index.clear();
+            for (u, &h) in hashes.iter().enumerate() {
+                cache.frames.extend_from_slice(frame(u));
+                cache.index.entry(h).or_default().push(u);
+            }
+            cache.z.extend_from_slice(&z);
+        }
+        // The temporal encoder and the heads.
+        let mut acts = TActs::with(d, b, &mut |n| e.take(n));
+        let tp = e.tparams(flat);
+        {
+            let zref = temporal::ZSrc {
+                z: &z,
+                occ: &frames.occ,
+            };
+            let per = forward_chunk(b);
+            split_acts(&mut acts, d, per)
+                .into_par_iter()
+                .enumerate()
+                .for_each(|(ci, mut chunk)| {
+                    let mut w = e.worker();
+                    let s0 = ci * per;
+                    let count = per.min(b - s0);
+                    temporal::forward(d, &tp, zref, s0, count, &mut chunk, &mut w.tp);
+                    e.give_back(w);
+                });
+        }
+        // Pack: mean, value, Z per frame, W.
+        let ow = d.out_width();
+        let mut out = vec![0f32; b * ow];
+        for (s, row) in out.chunks_mut(ow).enumerate() {
+            row[..d.a].copy_from_slice(&acts.mean[s * d.a..(s + 1) * d.a]);
+            row[d.a] = acts.value[s];
+            for k in 0..d.f {
+                let u = frames.occ[s * d.f + k];
+                row[d.a + 1 + k * d.hw..d.a + 1 + (k + 1) * d.hw]
+                    .copy_from_slice(&z[u * d.hw..(u + 1) * d.hw]);
+            }
+            row[d.a + 1 + d.f * d.hw..].copy_from_slice(&acts.w[s * d.flat_w..(s + 1) * d.flat_w]);
+        }
+        *lock(&self.saved) = Some(Saved {
+            train,
+            b,
+            frames,
+            z,
+            enc,
+            acts,
+        });
+        Ok(out)
+    }
+
+    pub(super) fn run_backward(
+        &self,
+        obs: &[f32],
+        flat: &[f32],
+        grad_out: &[f32],
+    ) -> candle_core::Result<Vec<f32>> {
+        let e = &*self.engine;
+        let d = &e.d;
+        let saved = lock(&self.saved)
+            .take()
+            .ok_or_else(|| candle_core::Error::msg("fast net: backward without a forward pass"))?;
+        let Saved {
+            train,
+            b,
+            frames,
+            z,
+            enc,
+            acts,
+        } = saved;
+        let ow = d.out_width();
+        let per_frame = d.ci * d.hw;
+        // Upstream gradients, unpacked.
+        let mut gm = e.take(b * d.a);
+        let mut gv = e.take(b);
+        let mut gz = e.take(b * d.f * d.hw);
+        let mut gw = e.take(b * d.flat_w);
+        for (s, row) in grad_out.chunks(ow).enumerate() {
+            gm[s * d.a..(s + 1) * d.a].copy_from_slice(&row[..d.a]);
+            gv[s] = row[d.a];
+            gz[s * d.f * d.hw..(s + 1) * d.f * d.hw]
+                .copy_from_slice(&row[d.a + 1..d.a + 1 + d.f * d.hw]);
+            gw[s * d.flat_w..(s + 1) * d.flat_w].copy_from_slice(&row[d.a + 1 + d.f * d.hw..]);
+        }
+        let tp = e.tparams(flat);
+        let zref = temporal::ZSrc {
+            z: &z,
+            occ: &frames.occ,
+        };
+        let na = d.tc * d.n4a * d.n4a;
+        let mut dz_samples = e.take(b * d.f * d.hw);
+        let nchunks = b.div_ceil(SAMPLE_CHUNK);
+        let tgrads: Vec<Vec<f32>> = dz_samples
+            .par_chunks_mut(SAMPLE_CHUNK * d.f * d.hw)
+            .enumerate()
+            .map(|(ci, dzc)| {
+                let mut w = e.worker();
+                let mut grad = e.take(e.layout.len);
+                let s0 = ci * SAMPLE_CHUNK;
+                let n = SAMPLE_CHUNK.min(b - s0);
+                let r = |per: usize| s0 * per..(s0 + n) * per;
+                let aref = TActsRef {
+                    a4: &acts.a4[r(na)],
+                    w: &acts.w[r(d.flat_w)],
+                    feat: &acts.feat[r(d.fd)],
+                    h0: &acts.h0[r(d.h0)],
+                    h1: &acts.h1[r(d.h1)],
+                    mean: &acts.mean[r(d.a)],
+                    c1: &acts.c1[r(d.ch)],
+                };
+                let up = TGrads {
+                    mean: &gm[r(d.a)],
+                    value: &gv[r(1)],
+                    w: &gw[r(d.flat_w)],
+                    z: &gz[r(d.f * d.hw)],
+                };
+                temporal::backward(
+                    d, &tp, &e.to, zref, s0, n, &aref, &up, &mut grad, dzc, &mut w.tp,
+                );
+                e.give_back(w);
+                grad
+            })
+            .collect();
+        debug_assert_eq!(tgrads.len(), nchunks);
+        // Each distinct frame's gradient of Z, summed over its occurrences.
+        let nu = frames.unique.len();
+        let mut dzu = e.take(nu * d.hw);
+        for (i, &u) in frames.occ.iter().enumerate() {
+            for (o, &g) in dzu[u * d.hw..(u + 1) * d.hw]
+                .iter_mut()
+                .zip(&dz_samples[i * d.hw..(i + 1) * d.hw])
+            {
+                *o += g;
+            }
+        }
+        let frame = |u: usize| &obs[frames.unique[u] * per_frame..][..per_frame];
+        let egrads: Vec<EncGrads> = (0..nu.div_ceil(FRAME_CHUNK))
+            .into_par_iter()
+            .map(|ci| {
+                let mut w = e.worker();
+                let mut acc = EncGrads::new(d);
+                let mut zbuf = vec![0f32; d.hw];
+                w.sp.want_argmax = true;
+                for u in ci * FRAME_CHUNK..((ci + 1) * FRAME_CHUNK).min(nu) {
+                    spatial::forward(d, &enc, frame(u), &mut w.sp, &mut zbuf);
+                    spatial::backward(
+                        d,
+                        &enc,
+                        &mut w.sp,
+                        &dzu[u * d.hw..(u + 1) * d.hw],
+                        frames.mult[u] as f32,
+                        train,
+                        &mut acc,
+                    );
+                }
+                e.give_back(w);
+                acc
+            })
+            .collect();
+        let mut eg = EncGrads::new(d);
+        for g in &egrads {
+            eg.add(g);
+        }
+        // Assemble the flat gradient.
+        let mut grad = vec![0f32; e.layout.len];
+        for t in tgrads {
+            for (o, &v) in grad.iter_mut().zip(&t) {
+                *o += v;
+            }
+            e.give(t);
+        }
+        for v in [gm, gv, gz, gw, dz_samples, dzu, z] {
+            e.give(v);
+        }
+        for v in acts.into_buffers() {
+            e.give(v);
+        }
+        let count = (b * d.f * d.hw) as f32;
+        let w1 = e.layout.r("enc.conv1a.weight").start;
+        let b1 = e.layout.r("enc.conv1a.bias").start;
+        for c in 0..d.c {
+            let alpha = enc.gamma[c] * enc.inv[c];
+            let (beta, delta) = if train {
+                (-alpha * eg.dbeta[c] / count, -alpha * eg.dgamma[c] / count)
+            } else {
+                (0.0, 0.0)
+            };
+            for j in 0..d.k1 {
+                let v = alpha * eg.a1[c * d.k1 + j]
+                    + beta * eg.a23[c * d.k1 + j]
+                    + delta * eg.a23[(d.c + c) * d.k1 + j];
+                if j + 1 < d.k1 {
+                    grad[w1 + c * (d.k1 - 1) + j] = v;
+                } else {
+                    grad[b1 + c] = v;
+                }
+            }
+        }
+        let mut put = |name: &str, v: &[f32]| {
+            let r = e.layout.r(name);
+            grad[r].copy_from_slice(v);
+        };
+        put("enc.bn.weight", &eg.dgamma);
+        put("enc.bn.bias", &eg.dbeta);
+        put("enc.ca.fc1.weight", &eg.dfc1);
+        put("enc.ca.fc1.bias", &eg.dfc1b);
+        put("enc.ca.fc2.weight", &eg.dfc2);
+        put("enc.ca.fc2.bias", &eg.dfc2b);
+        put("enc.sa.conv.weight", &eg.dsa);
+        put("enc.sa.conv.bias", &[eg.dsab]);
+        put("enc.conv3b.weight", &eg.dw3);
+        put("enc.conv3b.bias", &[eg.db3]);
+        Ok(grad)
+    }
+}
+
+impl CustomOp2 for NetOp {
+    fn name(&self) -> &'static str {
+        "rl-policy-fast-net"
+    }
+
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+    ) -> candle_core::Result<(CpuStorage, Shape)> {
+        let obs = cpu_f32(s1, l1, "observations")?;
+        let flat = cpu_f32(s2, l2, "parameters")?;
+        let out = self.run_forward(obs, flat)?;
+        let b = out.len() / self.engine.d.out_width();
+        Ok((
+            CpuStorage::F32(out),
+            Shape::from((b, self.engine.d.out_width())),
+        ))
+    }
+
+    fn bwd(
+        &self,
+        arg1: &Tensor,
+        arg2: &Tensor,
+        _res: &Tensor,
+        grad_res: &Tensor,
+    ) -> candle_core::Result<(Option<Tensor>, Option<Tensor>)> {
+        let g = grad_res.contiguous()?;
+        let (gs, gl) = g.storage_and_layout();
+        let (os, ol) = arg1.storage_and_layout();
+        let (ps, pl) = arg2.storage_and_layout();
+        let (Storage::Cpu(gs), Storage::Cpu(os), Storage::Cpu(ps)) = (&*gs, &*os, &*ps) else {
+            candle_core::bail!("fast net: CPU tensors only");
+        };
+        let grad = self.run_backward(
+            cpu_f32(os, ol, "observations")?,
+            cpu_f32(ps, pl, "parameters")?,
+            cpu_f32(gs, gl, "output gradient")?,
+        )?;
+        let n = grad.len();
+        Ok((None, Some(Tensor::from_vec(grad, n, arg2.device())?)))
+    }
+}
