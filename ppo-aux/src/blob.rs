@@ -10,7 +10,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rl_policy::batch_norm::BnMode;
 use rl_policy::init::orthogonal;
-use rl_policy::{Conv2d, Linear, NetOutput, Policy};
+use rl_policy::{Actor, Conv2d, Linear, NetOutput, Policy};
 
 use crate::vec_env::{EnvError, ObsSpec, VecEnv, VecStep};
 
@@ -283,7 +283,7 @@ impl BlobPolicy {
     }
 }
 
-impl Policy for BlobPolicy {
+impl Actor for BlobPolicy {
     fn input_shape(&self) -> (usize, usize, usize, usize) {
         (FRAMES, 3, SIZE, SIZE)
     }
@@ -318,13 +318,11 @@ impl Policy for BlobPolicy {
     fn log_std(&self) -> &Tensor {
         self.log_std.as_tensor()
     }
+}
 
+impl Policy for BlobPolicy {
     fn named_vars(&self) -> &[(String, Var)] {
         &self.vars
-    }
-
-    fn architecture(&self) -> serde_json::Value {
-        serde_json::json!({ "blob_policy": { "frames": FRAMES, "size": SIZE, "hidden": 32 } })
     }
 }
 

@@ -269,7 +269,7 @@ impl<P: Policy> DistillTrainer<P> {
 
     /// Continues from a checkpoint written by [`Trainer::save`] under `config`, whose
     /// settings must equal the checkpoint's but for `total_iterations`.
-    pub fn resume(policy: P, path: &Path, config: &DistillConfig) -> Result<Self> {
+    pub fn resume(mut policy: P, path: &Path, config: &DistillConfig) -> Result<Self> {
         let sidecar = read_sidecar(path)?;
         let state: DistillState = serde_json::from_value(sidecar.extra["distill"].clone())
             .map_err(|e| {
@@ -655,7 +655,8 @@ impl<P: Policy> Trainer for DistillTrainer<P> {
         };
         let sidecar = Sidecar {
             format: FORMAT.into(),
-            architecture: self.policy.architecture(),
+            architecture: serde_json::to_value(self.policy.architecture())
+                .map_err(|e| Error::Checkpoint(e.to_string()))?,
             parameter_count: self.policy.parameter_count(),
             step: self.global_step,
             seed: self.config.seed,
@@ -668,13 +669,13 @@ impl<P: Policy> Trainer for DistillTrainer<P> {
 /// Loads the weights (and batch-norm statistics) of a checkpoint into `policy`, for a run
 /// that starts from a trained network (`train --init`): optimiser state and counters are
 /// not taken.
-pub fn load_weights<P: Policy>(policy: &P, path: &Path) -> Result<()> {
+pub fn load_weights<P: Policy>(policy: &mut P, path: &Path) -> Result<()> {
     let sidecar = read_sidecar(path)?;
-    if sidecar.architecture != policy.architecture() {
+    let recorded = rl_policy::checkpoint::recorded_architecture(path, &sidecar)?;
+    if recorded != policy.architecture() {
         return Err(Error::Checkpoint(format!(
-            "{}: architecture {} does not match the policy's {}",
+            "{}: architecture {recorded:?} does not match the policy's {:?}",
             path.display(),
-            sidecar.architecture,
             policy.architecture()
         )));
     }

@@ -35,6 +35,9 @@ pub use distill::{DistillConfig, DistillTrainer};
 pub use error::{Error, Result};
 pub use metrics::IterationMetrics;
 pub use optim::Adam;
+pub use rl_policy;
+/// candle and `rl-policy`, whose types appear in this crate's API.
+pub use rl_policy::candle_core;
 pub use run::{RunOptions, train};
 pub use trainer::{PpoTrainer, Trainer, TrainerState};
 pub use vec_env::{EnvError, ObsSpec, VecEnv, VecStep};

@@ -126,15 +126,15 @@ impl<P: Policy> PpoTrainer<P> {
 
     /// Continues from a checkpoint written by [`Trainer::save`]: `policy` must have the
     /// checkpoint's architecture (its state is overwritten).
-    pub fn resume(policy: P, path: &Path) -> Result<Self> {
+    pub fn resume(mut policy: P, path: &Path) -> Result<Self> {
         let sidecar = read_sidecar(path)?;
         let state: TrainerState = serde_json::from_value(sidecar.extra["trainer"].clone())
             .map_err(|e| Error::Checkpoint(format!("{}: no trainer state: {e}", path.display())))?;
-        if sidecar.architecture != policy.architecture() {
+        let recorded = rl_policy::checkpoint::recorded_architecture(path, &sidecar)?;
+        if recorded != policy.architecture() {
             return Err(Error::Checkpoint(format!(
-                "{}: architecture {} does not match the policy's {}",
+                "{}: architecture {recorded:?} does not match the policy's {:?}",
                 path.display(),
-                sidecar.architecture,
                 policy.architecture()
             )));
         }
@@ -735,7 +735,8 @@ impl<P: Policy> Trainer for PpoTrainer<P> {
         };
         let sidecar = Sidecar {
             format: FORMAT.into(),
-            architecture: self.policy.architecture(),
+            architecture: serde_json::to_value(self.policy.architecture())
+                .map_err(|e| Error::Checkpoint(e.to_string()))?,
             parameter_count: self.policy.parameter_count(),
             step: self.global_step,
             seed: self.config.seed,

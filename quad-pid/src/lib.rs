@@ -23,4 +23,6 @@ pub use error::{Error, Result};
 pub use estimate::{SensorEstimator, SensorEstimatorConfig, StateEstimate};
 pub use mixer::{Mixer, Wrench};
 pub use pid::{AntiWindup, Pid, PidGains};
+/// `quad-dynamics`, whose vehicle, state and command types appear in this crate's API.
+pub use quad_dynamics;
 pub use response::StepMetrics;

@@ -277,6 +277,16 @@ impl TrackerNet {
     }
 }
 
+/// The architecture a sidecar records, typed as [`Policy::architecture`](crate::Policy::architecture)
+/// gives it: `None` for `null` (a policy that is not a [`TrackerNet`](crate::TrackerNet)),
+/// a typed error for anything that is not a valid [`TrackerNetConfig`].
+pub fn recorded_architecture(path: &Path, sidecar: &Sidecar) -> Result<Option<TrackerNetConfig>> {
+    if sidecar.architecture.is_null() {
+        return Ok(None);
+    }
+    architecture_of(path, sidecar).map(Some)
+}
+
 /// The [`TrackerNetConfig`] in a sidecar (a typed error when it is another architecture).
 fn architecture_of(path: &Path, sidecar: &Sidecar) -> Result<TrackerNetConfig> {
     let arch: TrackerNetConfig =

@@ -5,7 +5,8 @@
 //! - [`config`]: [`TrackerNetConfig`], the sizes of Table A1 and the choices it leaves open.
 //! - [`net`]: [`TrackerNet`], the reference network in candle's ops.
 //! - [`fast`]: [`FastNet`], the same network on a fused CPU engine (one candle custom op).
-//! - [`policy`]: the [`Policy`] trait (act, evaluate) and its Gaussian head.
+//! - [`policy`]: the [`Actor`] (act) and [`Policy`] (train: variables, evaluate, checkpoint
+//!   state) traits and their Gaussian head.
 //! - [`gaussian`]: log-probability, entropy and clipping (Eq. 9-10).
 //! - [`batch_norm`]: [`BatchNorm2d`] with train and eval modes.
 //! - [`layers`]: [`Conv2d`] and [`Linear`].
@@ -31,6 +32,8 @@ pub mod policy;
 pub mod train_step;
 
 pub use batch_norm::{BatchNorm2d, BnMode};
+/// candle, whose tensors and devices appear in this crate's API.
+pub use candle_core;
 pub use candle_core::{DType, Device, Tensor, Var};
 pub use checkpoint::Sidecar;
 pub use config::TrackerNetConfig;
@@ -39,7 +42,7 @@ pub use fast::{FastNet, FastOptions};
 pub use layers::{Conv2d, Linear};
 pub use net::{NetOutput, TrackerNet};
 pub use obs::{obs_to_tensor, write_obs_f32};
-pub use policy::{Acted, Evaluation, Policy, Sampling};
+pub use policy::{Acted, Actor, Evaluation, Policy, Sampling};
 
 /// The device to build networks on: the CPU, or with the `cuda` feature the first CUDA
 /// device when one answers.

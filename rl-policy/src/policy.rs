@@ -1,4 +1,5 @@
-//! The [`Policy`] trait: what a PPO trainer needs from an actor-critic network.
+//! [`Actor`] (what acting needs) and [`Policy`] (what training adds) over an actor-critic
+//! network.
 
 use std::collections::{BTreeMap, HashMap};
 
@@ -7,6 +8,7 @@ use rand::RngCore;
 use rand_distr::{Distribution, StandardNormal};
 
 use crate::batch_norm::BnMode;
+use crate::config::TrackerNetConfig;
 use crate::error::{Error, Result};
 use crate::gaussian::{clip_action, entropy, log_prob};
 use crate::net::{NetOutput, TrackerNet};
@@ -49,11 +51,10 @@ pub struct Evaluation {
     pub output: NetOutput,
 }
 
-/// A Gaussian actor-critic over image observations.
-///
-/// Implementors provide [`Policy::forward`], [`Policy::log_std`] and the variables; acting
-/// and evaluation are provided methods so that every policy samples and scores the same way.
-pub trait Policy {
+/// What acting needs: the shapes, the forward pass and the Gaussian's log-std; [`Actor::act`]
+/// is provided, so every network samples the same way. A deployed controller needs only
+/// this trait.
+pub trait Actor {
     /// Observation shape `(frames, channels, height, width)`.
     fn input_shape(&self) -> (usize, usize, usize, usize);
 
@@ -68,9 +69,6 @@ pub trait Policy {
 
     /// The state-independent log standard deviation, `(action_dim)`.
     fn log_std(&self) -> &Tensor;
-
-    /// Trainable variables, by stable name, in a fixed order.
-    fn named_vars(&self) -> &[(String, Var)];
 
     /// Chooses actions for a batch (batch-norm in eval mode). Noise comes from `rng`, so a
     /// seeded generator makes rollouts reproducible.
@@ -106,6 +104,13 @@ pub trait Policy {
             output,
         })
     }
+}
+
+/// What training needs beyond acting: the variables for an optimiser, the differentiable
+/// evaluation of stored actions, and the checkpoint state with its typed architecture.
+pub trait Policy: Actor {
+    /// Trainable variables, by stable name, in a fixed order.
+    fn named_vars(&self) -> &[(String, Var)];
 
     /// Log-probability and entropy of the raw actions `(B, A)` and the value, through the
     /// graph (what the clipped surrogate and the value loss differentiate).
@@ -131,13 +136,14 @@ pub trait Policy {
 
     /// Restores what [`Policy::state_tensors`] gave: every name must be present with the
     /// same shape (a typed error otherwise); extra names are ignored.
-    fn load_state(&self, tensors: &HashMap<String, Tensor>) -> Result<()> {
+    fn load_state(&mut self, tensors: &HashMap<String, Tensor>) -> Result<()> {
         load_vars(self.named_vars(), tensors)
     }
 
-    /// A JSON description of the architecture, written into checkpoint sidecars.
-    fn architecture(&self) -> serde_json::Value {
-        serde_json::Value::Null
+    /// The architecture written into checkpoint sidecars (`None`: not a [`TrackerNet`],
+    /// such as a test policy; the sidecar then says `null`).
+    fn architecture(&self) -> Option<TrackerNetConfig> {
+        None
     }
 
     /// The variables alone, for an optimiser.
@@ -151,7 +157,7 @@ pub trait Policy {
     }
 }
 
-impl Policy for TrackerNet {
+impl Actor for TrackerNet {
     fn input_shape(&self) -> (usize, usize, usize, usize) {
         let c = self.config();
         (c.frames, c.channels, c.image_size, c.image_size)
@@ -172,7 +178,9 @@ impl Policy for TrackerNet {
     fn log_std(&self) -> &Tensor {
         TrackerNet::log_std(self)
     }
+}
 
+impl Policy for TrackerNet {
     fn named_vars(&self) -> &[(String, Var)] {
         TrackerNet::named_vars(self)
     }
@@ -181,11 +189,11 @@ impl Policy for TrackerNet {
         TrackerNet::state_tensors(self)
     }
 
-    fn architecture(&self) -> serde_json::Value {
-        serde_json::to_value(self.config()).unwrap_or(serde_json::Value::Null)
+    fn architecture(&self) -> Option<TrackerNetConfig> {
+        Some(*self.config())
     }
 
-    fn load_state(&self, tensors: &HashMap<String, Tensor>) -> Result<()> {
+    fn load_state(&mut self, tensors: &HashMap<String, Tensor>) -> Result<()> {
         load_vars(self.named_vars(), tensors)?;
         let c = self.config().encoder_channels;
         let get = |n: &str| -> Result<Tensor> {

@@ -417,7 +417,7 @@ fn the_rollout_cache_gives_the_uncached_result_and_notices_new_weights() {
 fn checkpoints_round_trip_between_the_engines() {
     let cfg = TrackerNetConfig::default();
     let state = random_state(&cfg, 4);
-    let f = FastNet::from_state(cfg, &state).unwrap();
+    let mut f = FastNet::from_state(cfg, &state).unwrap();
     let r = f.to_reference().unwrap();
     let dir = std::env::temp_dir().join(format!("rl-policy-fast-ckpt-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();

@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use plotters::prelude::*;
-use rl_policy::{FastNet, Policy, Sampling};
+use rl_policy::{Actor, FastNet, Sampling};
 use serde::{Deserialize, Serialize};
 
 use crate::env::{EndReason, TrackingEnv};

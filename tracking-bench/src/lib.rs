@@ -40,3 +40,5 @@ pub use parts::Parts;
 pub use scenario::{ActionMode, Randomisation, Scenario};
 pub use spaces::BoxSpace;
 pub use vec_env::TrackingVecEnv;
+/// The crates whose types appear in this crate's API (the parts, the network, the trainer).
+pub use {cam_render, ppo_aux, quad_dynamics, quad_pid, rl_policy, target_walker};

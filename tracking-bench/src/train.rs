@@ -7,7 +7,7 @@ use plotters::prelude::*;
 use ppo_aux::{
     DistillConfig, DistillTrainer, IterationMetrics, PpoConfig, PpoTrainer, RunOptions, Trainer,
 };
-use rl_policy::{FastNet, Policy, Sampling, TrackerNet, TrackerNetConfig};
+use rl_policy::{Actor, FastNet, Policy, Sampling, TrackerNet, TrackerNetConfig};
 use serde::{Deserialize, Serialize};
 
 use crate::env::TrackingEnv;
@@ -242,17 +242,17 @@ pub fn train_from(
     }
     match cfg.engine {
         Engine::Fast => {
-            let net = FastNet::new(cfg.network, cfg.ppo.seed)?;
+            let mut net = FastNet::new(cfg.network, cfg.ppo.seed)?;
             if let Some(p) = init {
-                ppo_aux::distill::load_weights(&net, p)?;
+                ppo_aux::distill::load_weights(&mut net, p)?;
             }
             train_with(net, cfg, out, resume, progress)
         }
         Engine::Reference => {
             let dev = rl_policy::default_device();
-            let net = TrackerNet::new(cfg.network, cfg.ppo.seed, &dev)?;
+            let mut net = TrackerNet::new(cfg.network, cfg.ppo.seed, &dev)?;
             if let Some(p) = init {
-                ppo_aux::distill::load_weights(&net, p)?;
+                ppo_aux::distill::load_weights(&mut net, p)?;
             }
             train_with(net, cfg, out, resume, progress)
         }

@@ -7,7 +7,7 @@ use std::path::Path;
 
 use image::{Rgb, RgbImage};
 use plotters::prelude::*;
-use rl_policy::{BnMode, FastNet, Policy};
+use rl_policy::{Actor, BnMode, FastNet};
 use serde::Serialize;
 
 use crate::env::TrackingEnv;

@@ -48,7 +48,7 @@ use crate::checkpoint::{RUNNING_MEAN, RUNNING_VAR};
 use crate::config::{TEMPORAL_KERNEL, TEMPORAL_STRIDE, TrackerNetConfig};
 use crate::error::{Error, Result};
 use crate::net::{NetOutput, TrackerNet};
-use crate::policy::Policy;
+use crate::policy::{Actor, Policy};
 use engine::{Engine, FrameCache, frame_hash, lock};
 use frames::{Frames, dedupe};
 pub use layout::{ParamLayout, ParamSlot};
@@ -201,7 +201,7 @@ impl FastNet {
             ("log_std".to_string(), log_std.clone()),
             ("params".to_string(), flat.clone()),
         ];
-        let net = Self {
+        let mut net = Self {
             engine,
             flat,
             log_std,
@@ -254,7 +254,7 @@ impl FastNet {
     }
 }
 
-impl Policy for FastNet {
+impl Actor for FastNet {
     fn input_shape(&self) -> (usize, usize, usize, usize) {
         let c = self.config();
         (c.frames, c.channels, c.image_size, c.image_size)
@@ -309,7 +309,9 @@ impl Policy for FastNet {
     fn log_std(&self) -> &Tensor {
         self.log_std.as_tensor()
     }
+}
 
+impl Policy for FastNet {
     fn named_vars(&self) -> &[(String, Var)] {
         &self.vars
     }
@@ -339,7 +341,7 @@ impl Policy for FastNet {
         m
     }
 
-    fn load_state(&self, tensors: &HashMap<String, Tensor>) -> Result<()> {
+    fn load_state(&mut self, tensors: &HashMap<String, Tensor>) -> Result<()> {
         let e = &self.engine;
         let get = |name: &str, shape: &[usize]| -> Result<Vec<f32>> {
             let t = tensors.get(name).ok_or_else(|| Error::Shape {
@@ -382,8 +384,8 @@ impl Policy for FastNet {
         Ok(())
     }
 
-    fn architecture(&self) -> serde_json::Value {
-        serde_json::to_value(self.config()).unwrap_or(serde_json::Value::Null)
+    fn architecture(&self) -> Option<TrackerNetConfig> {
+        Some(*self.config())
     }
 }
 
