@@ -184,6 +184,49 @@ pub struct MetricsLog {
 }
 
 impl MetricsLog {
+    /// Opens the log of a run that has done `iteration` iterations (0 for a new one): the
+    /// records of later iterations (written before a crash, and about to be redone) are
+    /// dropped, as is a last line cut short by a kill; both files are rewritten atomically
+    /// from the records kept, then appended to. Any other malformed line is an error.
+    pub fn open_at(dir: &Path, iteration: usize) -> Result<Self> {
+        let path = dir.join("metrics.jsonl");
+        if path.exists() {
+            let text = std::fs::read_to_string(&path).map_err(|source| Error::Io {
+                path: path.display().to_string(),
+                source,
+            })?;
+            let lines: Vec<&str> = text.lines().filter(|l| !l.trim().is_empty()).collect();
+            let complete = text.ends_with('\n');
+            let mut kept: Vec<IterationMetrics> = Vec::with_capacity(lines.len());
+            for (k, l) in lines.iter().enumerate() {
+                match serde_json::from_str::<IterationMetrics>(l) {
+                    Ok(m) if m.iteration <= iteration => kept.push(m),
+                    Ok(_) => {}
+                    // Only the last line can be torn by a kill (it lacks its newline).
+                    Err(_) if k + 1 == lines.len() && !complete => {}
+                    Err(e) => {
+                        return Err(Error::Checkpoint(format!(
+                            "{} line {}: {e}",
+                            path.display(),
+                            k + 1
+                        )));
+                    }
+                }
+            }
+            let mut jsonl = String::new();
+            let mut csv = format!("{}\n", COLUMNS.join(","));
+            for m in &kept {
+                jsonl.push_str(&serde_json::to_string(m).expect("metrics serialise"));
+                jsonl.push('\n');
+                csv.push_str(&m.csv_row());
+                csv.push('\n');
+            }
+            rl_policy::checkpoint::write_atomic(&path, jsonl.as_bytes())?;
+            rl_policy::checkpoint::write_atomic(&dir.join("metrics.csv"), csv.as_bytes())?;
+        }
+        Self::open(dir)
+    }
+
     /// Opens (creating, or appending to) the two files in `dir`.
     pub fn open(dir: &Path) -> Result<Self> {
         let io = |p: &Path| {
@@ -238,4 +281,52 @@ pub fn read_jsonl(path: &Path) -> Result<Vec<IterationMetrics>> {
                 .map_err(|e| Error::Checkpoint(format!("{}: {e}", path.display())))
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn record(iteration: usize) -> String {
+        serde_json::to_string(&IterationMetrics {
+            iteration,
+            ..IterationMetrics::default()
+        })
+        .unwrap()
+    }
+
+    #[test]
+    fn reopening_at_a_checkpoint_drops_later_records_and_a_torn_last_line() {
+        let dir = std::env::temp_dir().join(format!("ppo-metrics-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("metrics.jsonl");
+        // Iterations 1-4 logged, then a kill cut the fifth line short.
+        let text = format!(
+            "{}\n{}\n{}\n{}\n{{\"iteration\": 5, \"glo",
+            record(1),
+            record(2),
+            record(3),
+            record(4)
+        );
+        std::fs::write(&p, text).unwrap();
+        let mut log = MetricsLog::open_at(&dir, 2).unwrap();
+        log.write(&IterationMetrics {
+            iteration: 3,
+            ..IterationMetrics::default()
+        })
+        .unwrap();
+        drop(log);
+        let its: Vec<usize> = read_jsonl(&p)
+            .unwrap()
+            .iter()
+            .map(|m| m.iteration)
+            .collect();
+        assert_eq!(its, [1, 2, 3]);
+        let csv = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
+        assert_eq!(csv.lines().count(), 4, "header and three rows");
+        // A malformed line that is not the torn last one is an error, not dropped.
+        std::fs::write(&p, format!("{}\nnot json\n{}\n", record(1), record(2))).unwrap();
+        assert!(MetricsLog::open_at(&dir, 2).is_err());
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }

@@ -51,7 +51,7 @@ pub fn train(
     opts: &RunOptions,
     on_iteration: &mut dyn FnMut(&IterationMetrics),
 ) -> Result<Vec<IterationMetrics>> {
-    let mut log = MetricsLog::open(&opts.out_dir)?;
+    let mut log = MetricsLog::open_at(&opts.out_dir, trainer.iteration())?;
     let todo = opts.total_iterations.saturating_sub(trainer.iteration());
     let bar = if opts.progress {
         let b = ProgressBar::new(opts.total_iterations as u64);

@@ -104,9 +104,11 @@ pub fn write_tensors(
         .collect::<Result<_>>()?;
     let bytes = safetensors::serialize(cpu.iter().map(|(k, t)| (k.as_str(), t)), None)
         .map_err(|e| ckpt_err(path, format!("serialising: {e}")))?;
-    write_atomic(path, &bytes)?;
+    // The sidecar first: a run killed between the two writes leaves a sidecar without its
+    // tensors, which no one lists as a checkpoint, never tensors without their sidecar.
     let json = serde_json::to_vec_pretty(sidecar).map_err(|e| ckpt_err(path, e.to_string()))?;
-    write_atomic(&sidecar_path(path), &json)
+    write_atomic(&sidecar_path(path), &json)?;
+    write_atomic(path, &bytes)
 }
 
 /// Reads the sidecar of a checkpoint.

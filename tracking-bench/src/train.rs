@@ -198,7 +198,17 @@ fn run_loop(
         total_iterations,
         progress,
     };
-    let mut history = ppo_aux::metrics::read_jsonl(&out.join("metrics.jsonl")).unwrap_or_default();
+    // Drops what a killed run logged after its last checkpoint (and a torn last line).
+    drop(ppo_aux::metrics::MetricsLog::open_at(
+        out,
+        trainer.iteration(),
+    )?);
+    let log = out.join("metrics.jsonl");
+    let mut history = if log.exists() {
+        ppo_aux::metrics::read_jsonl(&log)?
+    } else {
+        Vec::new()
+    };
     history.retain(|m| m.iteration <= trainer.iteration());
     let png = out.join("learning_curve.png");
     let mut plot_err = None;

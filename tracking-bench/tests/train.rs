@@ -303,3 +303,105 @@ fn scenarios_load_by_name_and_config_paths_are_config_relative() {
     assert!(m.ends_with("models/learned.safetensors"), "{}", m.display());
     assert!(tracking_bench::train::shipped_model("no-such-model").is_err());
 }
+
+/// A run killed with SIGKILL at many moments (between and during iterations, plotting and
+/// checkpoint writes), each time resumed from its newest checkpoint, ends with the same
+/// weights, bit for bit, as an uninterrupted run with the same seed; its metrics log holds
+/// each iteration once. A torn metrics line, a stray temporary file and a sidecar without
+/// its tensors (what kills during writes leave) do not stop the resume.
+#[test]
+fn a_run_killed_at_random_moments_resumes_to_the_same_weights() {
+    use std::process::{Command, Stdio};
+    use std::time::{Duration, Instant};
+    let dir = tmp("sigkill");
+    let root = env!("CARGO_MANIFEST_DIR");
+    let sc = std::fs::read_to_string(format!("{root}/scenarios/train.toml"))
+        .unwrap()
+        .replace("step_limit = 2000", "step_limit = 12");
+    std::fs::write(dir.join("short.toml"), sc).unwrap();
+    let iterations = 10;
+    std::fs::write(
+        dir.join("run.toml"),
+        format!(
+            "scenario = \"short.toml\"\nnum_envs = 2\nthreads = 1\n[ppo]\nnum_steps = 8\nminibatch_size = 8\nupdate_epochs = 1\ncheckpoint_every = 1\ntotal_iterations = {iterations}\nseed = 9\n"
+        ),
+    )
+    .unwrap();
+    let bin = env!("CARGO_BIN_EXE_tracking-bench");
+    let spawn = |out: &std::path::Path| {
+        let mut c = Command::new(bin);
+        c.args(["train", "--config"])
+            .arg(dir.join("run.toml"))
+            .arg("--out")
+            .arg(out)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null());
+        if let Some(p) = ppo_aux::run::latest_checkpoint(out) {
+            c.arg("--resume").arg(p);
+        }
+        c.spawn().unwrap()
+    };
+    let reference = dir.join("reference");
+    let start = Instant::now();
+    assert!(spawn(&reference).wait().unwrap().success());
+    let whole = start.elapsed().as_secs_f64();
+    let killed = dir.join("killed");
+    let mut kills = 0;
+    let done = |d: &std::path::Path| {
+        ppo_aux::run::latest_checkpoint(d).map_or(0, |p| {
+            p.file_stem().unwrap().to_string_lossy()[5..]
+                .parse::<usize>()
+                .unwrap()
+        })
+    };
+    // Kill points spread over what is left of the run (a fixed list, so the test repeats).
+    let fracs = [0.35, 0.6, 0.2, 0.8, 0.5, 0.7, 0.45, 0.3];
+    for frac in fracs.iter().cycle().take(24) {
+        if kills >= 6 || done(&killed) == iterations {
+            break;
+        }
+        let left = (iterations - done(&killed)) as f64 / iterations as f64;
+        let mut child = spawn(&killed);
+        std::thread::sleep(Duration::from_secs_f64(frac * left * whole));
+        if child.try_wait().unwrap().is_none() {
+            child.kill().unwrap(); // SIGKILL
+            kills += 1;
+        }
+        child.wait().unwrap();
+    }
+    assert!(kills >= 5, "only {kills} kills landed before the run ended");
+    // What a kill during a write leaves behind: a torn metrics line, a temporary file, a
+    // sidecar whose tensors were never written.
+    use std::io::Write;
+    let mut f = std::fs::OpenOptions::new()
+        .append(true)
+        .open(killed.join("metrics.jsonl"))
+        .unwrap();
+    write!(f, "{{\"iteration\": 99, \"glob").unwrap();
+    drop(f);
+    let ck = killed.join("checkpoints");
+    std::fs::write(ck.join(".iter-000099.safetensors.tmp1"), b"partial").unwrap();
+    if let Some(last) = ppo_aux::run::latest_checkpoint(&killed) {
+        let it: usize = last.file_stem().unwrap().to_string_lossy()[5..]
+            .parse()
+            .unwrap();
+        if it < iterations {
+            let next = ppo_aux::run::checkpoint_path(&killed, it + 1);
+            std::fs::copy(last.with_extension("json"), next.with_extension("json")).unwrap();
+        }
+    }
+    assert!(spawn(&killed).wait().unwrap().success());
+    let last =
+        |d: &std::path::Path| std::fs::read(ppo_aux::run::checkpoint_path(d, iterations)).unwrap();
+    assert!(
+        last(&reference) == last(&killed),
+        "the resumed run's weights differ from the uninterrupted run's"
+    );
+    let its: Vec<usize> = ppo_aux::metrics::read_jsonl(&killed.join("metrics.jsonl"))
+        .unwrap()
+        .iter()
+        .map(|m| m.iteration)
+        .collect();
+    assert_eq!(its, (1..=iterations).collect::<Vec<_>>());
+    std::fs::remove_dir_all(&dir).ok();
+}
