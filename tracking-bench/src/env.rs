@@ -11,7 +11,7 @@ use target_walker::TargetMotion;
 
 use crate::error::{Error, Result};
 use crate::labels::log_motion_in_depth;
-use crate::parts::{Parts, body_primitives};
+use crate::parts::{LowLevel, Parts, Vehicle, body_primitives};
 use crate::reward::{polar, reward};
 use crate::scenario::{ActionMode, Prop, Scenario};
 
@@ -112,8 +112,8 @@ pub struct Step<'a> {
 /// [`TrackingEnv::with_parts`] takes any.
 pub struct TrackingEnv {
     scenario: Scenario,
-    quad: Box<dyn Dynamics + Send>,
-    ctrl: Box<dyn Controller + Send>,
+    quad: Vehicle,
+    ctrl: LowLevel,
     estimator: SensorEstimator,
     range_scene: RangeScene,
     walker: Box<dyn TargetMotion + Send>,
@@ -141,8 +141,8 @@ impl TrackingEnv {
     /// [`TrackingEnv::reset`] before stepping.
     pub fn new(scenario: Scenario) -> Result<Self> {
         scenario.validate()?;
-        let parts = Parts::paper(&scenario)?;
-        Self::with_parts(scenario, parts)
+        let (quad, ctrl, walker, camera) = Parts::paper_inline(&scenario)?;
+        Self::assemble(scenario, quad, ctrl, walker, camera)
     }
 
     /// An environment for `scenario` flown with `parts` (the scenario still sets the
@@ -151,11 +151,27 @@ impl TrackingEnv {
     pub fn with_parts(scenario: Scenario, parts: Parts) -> Result<Self> {
         scenario.validate()?;
         let Parts {
-            dynamics: quad,
-            controller: ctrl,
-            target: walker,
+            dynamics,
+            controller,
+            target,
             camera,
         } = parts;
+        Self::assemble(
+            scenario,
+            Vehicle::Other(dynamics),
+            LowLevel::Other(controller),
+            target,
+            camera,
+        )
+    }
+
+    fn assemble(
+        scenario: Scenario,
+        quad: Vehicle,
+        ctrl: LowLevel,
+        walker: Box<dyn TargetMotion + Send>,
+        camera: Box<dyn Camera + Send>,
+    ) -> Result<Self> {
         let c = camera.model().config;
         if (c.width, c.height) != (scenario.camera.width, scenario.camera.height) {
             return Err(Error::Config(format!(
@@ -243,7 +259,7 @@ impl TrackingEnv {
 
     /// The vehicle.
     pub fn dynamics(&self) -> &dyn Dynamics {
-        self.quad.as_ref()
+        &self.quad
     }
 
     /// The target.
@@ -380,7 +396,7 @@ impl TrackingEnv {
                 for _ in 0..n {
                     let est = self
                         .estimator
-                        .update(self.quad.as_ref(), &self.range_scene, h);
+                        .update(&self.quad, &self.range_scene, h);
                     let cmd = self.ctrl.update(&est, &sp, h)?;
                     crashed |= self.quad.step(&cmd, h)?.crashed;
                 }

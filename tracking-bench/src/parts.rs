@@ -80,3 +80,84 @@ pub fn body_primitives(parts: &[target_walker::Primitive]) -> impl Iterator<Item
         target: true,
     })
 }
+
+/// The vehicle an environment flies: the paper's quadrotor called directly (its substep
+/// loop inlines), any other through its box.
+pub(crate) enum Vehicle {
+    Paper(Quadrotor),
+    Other(Box<dyn Dynamics + Send>),
+}
+
+macro_rules! either {
+    ($self:ident, $x:ident => $e:expr) => {
+        match $self {
+            Self::Paper($x) => $e,
+            Self::Other($x) => $e,
+        }
+    };
+}
+
+impl Dynamics for Vehicle {
+    fn state(&self) -> &quad_dynamics::State {
+        either!(self, d => d.state())
+    }
+    fn step(
+        &mut self,
+        cmd: &quad_dynamics::MotorCommand,
+        dt: quad_dynamics::math::Real,
+    ) -> quad_dynamics::Result<quad_dynamics::StepReport> {
+        either!(self, d => d.step(cmd, dt))
+    }
+    fn reset(&mut self, state: quad_dynamics::State) -> quad_dynamics::Result<()> {
+        either!(self, d => d.reset(state))
+    }
+    fn params(&self) -> &QuadParams {
+        either!(self, d => d.params())
+    }
+    fn acceleration(&self) -> quad_dynamics::math::Vec3 {
+        either!(self, d => d.acceleration())
+    }
+    fn crashed(&self) -> bool {
+        either!(self, d => d.crashed())
+    }
+}
+
+/// The low-level controller, likewise.
+pub(crate) enum LowLevel {
+    Paper(CascadedController),
+    Other(Box<dyn Controller + Send>),
+}
+
+impl Controller for LowLevel {
+    fn update(
+        &mut self,
+        estimate: &quad_pid::StateEstimate,
+        setpoint: &quad_pid::Setpoint,
+        dt: quad_dynamics::math::Real,
+    ) -> quad_pid::Result<quad_dynamics::MotorCommand> {
+        either!(self, c => c.update(estimate, setpoint, dt))
+    }
+    fn reset(&mut self) {
+        either!(self, c => c.reset())
+    }
+}
+
+impl Parts {
+    /// The paper's vehicle and controller as the environment's fast path, with the
+    /// paper's target and camera.
+    pub(crate) fn paper_inline(
+        scenario: &Scenario,
+    ) -> Result<(Vehicle, LowLevel, Box<dyn TargetMotion + Send>, Box<dyn Camera + Send>)> {
+        let params = QuadParams::preset(&scenario.vehicle)?;
+        let sim = SimConfig {
+            substep: scenario.substep,
+            ..SimConfig::default()
+        };
+        Ok((
+            Vehicle::Paper(Quadrotor::new(params.clone(), sim)?),
+            LowLevel::Paper(CascadedController::new(&params)?),
+            Box::new(Walker::new(scenario.effective_walker())?),
+            cam_render::renderer(scenario.camera, GroundTexture::default())?,
+        ))
+    }
+}
