@@ -73,10 +73,10 @@ impl TrackerNetConfig {
 
     /// Checks the sizes.
     pub fn validate(&self) -> Result<()> {
-        if self.frames < 2 {
+        if self.frames < 2 || self.frames > 64 {
             return Err(invalid(
                 "frames",
-                "need at least 2 frames for the differences",
+                "must be in 2..=64 (2 at least for the differences)",
             ));
         }
         for (field, v) in [

@@ -394,9 +394,7 @@ impl TrackingEnv {
                     ..Setpoint::default()
                 };
                 for _ in 0..n {
-                    let est = self
-                        .estimator
-                        .update(&self.quad, &self.range_scene, h);
+                    let est = self.estimator.update(&self.quad, &self.range_scene, h);
                     let cmd = self.ctrl.update(&est, &sp, h)?;
                     crashed |= self.quad.step(&cmd, h)?.crashed;
                 }

@@ -147,7 +147,12 @@ impl Parts {
     /// paper's target and camera.
     pub(crate) fn paper_inline(
         scenario: &Scenario,
-    ) -> Result<(Vehicle, LowLevel, Box<dyn TargetMotion + Send>, Box<dyn Camera + Send>)> {
+    ) -> Result<(
+        Vehicle,
+        LowLevel,
+        Box<dyn TargetMotion + Send>,
+        Box<dyn Camera + Send>,
+    )> {
         let params = QuadParams::preset(&scenario.vehicle)?;
         let sim = SimConfig {
             substep: scenario.substep,
