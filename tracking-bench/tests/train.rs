@@ -342,27 +342,28 @@ fn a_run_killed_at_random_moments_resumes_to_the_same_weights() {
         c.spawn().unwrap()
     };
     let reference = dir.join("reference");
-    let start = Instant::now();
     assert!(spawn(&reference).wait().unwrap().success());
-    let whole = start.elapsed().as_secs_f64();
     let killed = dir.join("killed");
-    let mut kills = 0;
-    let done = |d: &std::path::Path| {
-        ppo_aux::run::latest_checkpoint(d).map_or(0, |p| {
-            p.file_stem().unwrap().to_string_lossy()[5..]
-                .parse::<usize>()
-                .unwrap()
-        })
+    let logged = |d: &std::path::Path| {
+        std::fs::read_to_string(d.join("metrics.jsonl")).map_or(0, |t| t.lines().count())
     };
-    // Kill points spread over what is left of the run (a fixed list, so the test repeats).
-    let fracs = [0.35, 0.6, 0.2, 0.8, 0.5, 0.7, 0.45, 0.3];
-    for frac in fracs.iter().cycle().take(24) {
-        if kills >= 6 || done(&killed) == iterations {
+    let mut kills = 0;
+    // Each kill lands a fixed few milliseconds after the run logs a new iteration: while it
+    // plots, writes a checkpoint or starts the next iteration (a fixed list, so the test
+    // repeats whatever the machine's speed).
+    let delays_ms = [0u64, 7, 23, 41, 3, 60, 15, 30];
+    for d in delays_ms.iter().cycle().take(24) {
+        if kills >= 6 {
             break;
         }
-        let left = (iterations - done(&killed)) as f64 / iterations as f64;
+        let before = logged(&killed);
         let mut child = spawn(&killed);
-        std::thread::sleep(Duration::from_secs_f64(frac * left * whole));
+        let t0 = Instant::now();
+        while logged(&killed) <= before && child.try_wait().unwrap().is_none() {
+            assert!(t0.elapsed() < Duration::from_secs(120), "no progress");
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        std::thread::sleep(Duration::from_millis(*d));
         if child.try_wait().unwrap().is_none() {
             child.kill().unwrap(); // SIGKILL
             kills += 1;
