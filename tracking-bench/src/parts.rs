@@ -82,7 +82,9 @@ pub fn body_primitives(parts: &[target_walker::Primitive]) -> impl Iterator<Item
 }
 
 /// The vehicle an environment flies: the paper's quadrotor called directly (its substep
-/// loop inlines), any other through its box.
+/// loop inlines), any other through its box. The large variant is the point: it is the
+/// common one, held inline, one per environment.
+#[allow(clippy::large_enum_variant)]
 pub(crate) enum Vehicle {
     Paper(Quadrotor),
     Other(Box<dyn Dynamics + Send>),
@@ -123,6 +125,7 @@ impl Dynamics for Vehicle {
 }
 
 /// The low-level controller, likewise.
+#[allow(clippy::large_enum_variant)]
 pub(crate) enum LowLevel {
     Paper(CascadedController),
     Other(Box<dyn Controller + Send>),
@@ -142,17 +145,18 @@ impl Controller for LowLevel {
     }
 }
 
+/// The paper's parts with the vehicle and controller inline.
+pub(crate) type InlineParts = (
+    Vehicle,
+    LowLevel,
+    Box<dyn TargetMotion + Send>,
+    Box<dyn Camera + Send>,
+);
+
 impl Parts {
     /// The paper's vehicle and controller as the environment's fast path, with the
     /// paper's target and camera.
-    pub(crate) fn paper_inline(
-        scenario: &Scenario,
-    ) -> Result<(
-        Vehicle,
-        LowLevel,
-        Box<dyn TargetMotion + Send>,
-        Box<dyn Camera + Send>,
-    )> {
+    pub(crate) fn paper_inline(scenario: &Scenario) -> Result<InlineParts> {
         let params = QuadParams::preset(&scenario.vehicle)?;
         let sim = SimConfig {
             substep: scenario.substep,
