@@ -280,7 +280,7 @@ impl TrackerNet {
 }
 
 /// The architecture a sidecar records, typed as [`Policy::architecture`](crate::Policy::architecture)
-/// gives it: `None` for `null` (a policy that is not a [`TrackerNet`](crate::TrackerNet)),
+/// gives it: `None` for `null` (a policy that is not a [`TrackerNet`]),
 /// a typed error for anything that is not a valid [`TrackerNetConfig`].
 pub fn recorded_architecture(path: &Path, sidecar: &Sidecar) -> Result<Option<TrackerNetConfig>> {
     if sidecar.architecture.is_null() {

@@ -5,7 +5,7 @@ use candle_core::{Device, Tensor};
 use crate::error::{Error, Result};
 
 /// Converts `batch` observations of `shape = (frames, channels, height, width)` (see
-/// [`Policy::input_shape`](crate::Policy::input_shape)), each `frames x H x W x C` bytes (oldest frame first,
+/// [`Actor::input_shape`](crate::Actor::input_shape)), each `frames x H x W x C` bytes (oldest frame first,
 /// pixels row-major, channels interleaved: the `ppo-aux` `VecEnv` layout), to the
 /// `(B, frames, C, H, W)` tensor in [0, 1] that [`TrackerNet::forward`](crate::TrackerNet::forward)
 /// takes.

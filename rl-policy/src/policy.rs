@@ -13,7 +13,7 @@ use crate::error::{Error, Result};
 use crate::gaussian::{clip_action, entropy, log_prob};
 use crate::net::{NetOutput, TrackerNet};
 
-/// How [`Policy::act`] chooses actions.
+/// How [`Actor::act`] chooses actions.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Sampling {
     /// Sample from the Gaussian (Eq. 9): exploration during training.
