@@ -213,18 +213,26 @@ impl MetricsLog {
                     }
                 }
             }
-            let mut jsonl = String::new();
-            let mut csv = format!("{}\n", COLUMNS.join(","));
-            for m in &kept {
-                jsonl.push_str(&serde_json::to_string(m).expect("metrics serialise"));
-                jsonl.push('\n');
-                csv.push_str(&m.csv_row());
-                csv.push('\n');
+            if kept.len() < lines.len() || (!text.is_empty() && !complete) {
+                Self::rewrite(dir, &kept)?;
             }
-            rl_policy::checkpoint::write_atomic(&path, jsonl.as_bytes())?;
-            rl_policy::checkpoint::write_atomic(&dir.join("metrics.csv"), csv.as_bytes())?;
         }
         Self::open(dir)
+    }
+
+    /// Replaces both files, atomically, by `records`.
+    fn rewrite(dir: &Path, records: &[IterationMetrics]) -> Result<()> {
+        let mut jsonl = String::new();
+        let mut csv = format!("{}\n", COLUMNS.join(","));
+        for m in records {
+            jsonl.push_str(&serde_json::to_string(m).expect("metrics serialise"));
+            jsonl.push('\n');
+            csv.push_str(&m.csv_row());
+            csv.push('\n');
+        }
+        rl_policy::checkpoint::write_atomic(&dir.join("metrics.jsonl"), jsonl.as_bytes())?;
+        rl_policy::checkpoint::write_atomic(&dir.join("metrics.csv"), csv.as_bytes())?;
+        Ok(())
     }
 
     /// Opens (creating, or appending to) the two files in `dir`.

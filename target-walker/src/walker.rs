@@ -132,6 +132,32 @@ pub struct TargetState {
 }
 
 impl TargetState {
+    /// A body standing still at `position` facing `heading` (gait phase 0, nothing
+    /// walked): the starting state of a [`TargetMotion`] of your own.
+    pub fn standing(body: &BodyConfig, position: DVec3, heading: f64, palette: Palette) -> Self {
+        let blank = Primitive {
+            part: crate::BodyPart::Skin,
+            color: [0; 3],
+            shape: Shape::Sphere {
+                center: DVec3::ZERO,
+                radius: 0.0,
+            },
+        };
+        let mut s = Self {
+            position,
+            heading,
+            speed: 0.0,
+            distance: 0.0,
+            time: 0.0,
+            gait_phase: 0.0,
+            palette,
+            parts: [blank; PRIMITIVES],
+            finished: false,
+        };
+        body.pose(position, heading, 0.0, &s.palette, &mut s.parts);
+        s
+    }
+
     /// The lowest point of the body, m (0 when standing on the ground).
     pub fn min_z(&self) -> f64 {
         self.parts
@@ -198,25 +224,7 @@ impl Walker {
         config.validate()?;
         let mut rng = ChaCha8Rng::seed_from_u64(0);
         let path = build_path(&config.path, &mut rng)?;
-        let blank = Primitive {
-            part: crate::BodyPart::Skin,
-            color: [0; 3],
-            shape: Shape::Sphere {
-                center: DVec3::ZERO,
-                radius: 0.0,
-            },
-        };
-        let state = TargetState {
-            position: DVec3::ZERO,
-            heading: 0.0,
-            speed: 0.0,
-            distance: 0.0,
-            time: 0.0,
-            gait_phase: 0.0,
-            palette: Palette::default(),
-            parts: [blank; PRIMITIVES],
-            finished: false,
-        };
+        let state = TargetState::standing(&config.body, DVec3::ZERO, 0.0, Palette::default());
         let mut w = Self {
             config,
             path,

@@ -11,9 +11,7 @@ use cam_render::{Camera, CameraModel, CameraPose, CpuRenderer, Frame, GroundText
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use target_walker::glam::DVec3;
-use target_walker::{
-    BodyConfig, BodyPart, PRIMITIVES, Palette, Primitive, Shape, TargetMotion, TargetState,
-};
+use target_walker::{BodyConfig, Palette, TargetMotion, TargetState};
 use tracking_bench::baselines::{Kcf, ThreeStageController, ThreeStageGains};
 use tracking_bench::rollout::{EpisodeMetrics, HighLevel, Hover, Summary, run_episode};
 use tracking_bench::train::{DEFAULT_MODEL, LearnedController};
@@ -33,30 +31,13 @@ struct OutAndBack {
 
 impl OutAndBack {
     fn new(leg: f64, speed: f64, pause: f64) -> Self {
-        let part = Primitive {
-            part: BodyPart::Skin,
-            color: [0; 3],
-            shape: Shape::Sphere {
-                center: DVec3::ZERO,
-                radius: 0.1,
-            },
-        };
+        let body = BodyConfig::default();
         Self {
             leg,
             speed,
             pause,
-            body: BodyConfig::default(),
-            state: TargetState {
-                position: DVec3::ZERO,
-                heading: 0.0,
-                speed: 0.0,
-                distance: 0.0,
-                time: 0.0,
-                gait_phase: 0.0,
-                palette: Palette::default(),
-                parts: [part; PRIMITIVES],
-                finished: false,
-            },
+            state: TargetState::standing(&body, DVec3::ZERO, 0.0, Palette::default()),
+            body,
             start: DVec3::ZERO,
             first_heading: 0.0,
         }

@@ -253,9 +253,7 @@ fn copy_metrics(from: &Path, to: &Path, iterations: usize) -> Result<()> {
         text.push_str(&serde_json::to_string(m).map_err(|e| io_err(to, e))?);
         text.push('\n');
     }
-    let tmp = to.with_extension("jsonl.tmp");
-    std::fs::write(&tmp, text).map_err(|e| io_err(&tmp, e))?;
-    std::fs::rename(&tmp, to).map_err(|e| io_err(to, e))
+    Ok(rl_policy::checkpoint::write_atomic(to, text.as_bytes())?)
 }
 
 /// One setting's curve point: a checkpoint iteration scored for every seed.

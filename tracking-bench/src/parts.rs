@@ -37,18 +37,42 @@ impl Parts {
     /// The paper's parts for `scenario`: its vehicle preset and substep, the cascaded PID
     /// tuned for that vehicle, the walker of its `walker` section, its camera.
     pub fn paper(scenario: &Scenario) -> Result<Self> {
-        let params = QuadParams::preset(&scenario.vehicle)?;
-        let sim = SimConfig {
-            substep: scenario.substep,
-            ..SimConfig::default()
-        };
+        let PaperParts {
+            quad,
+            ctrl,
+            target,
+            camera,
+        } = paper_parts(scenario)?;
         Ok(Self {
-            controller: Box::new(CascadedController::new(&params)?),
-            dynamics: Box::new(Quadrotor::new(params, sim)?),
-            target: Box::new(Walker::new(scenario.effective_walker())?),
-            camera: cam_render::renderer(scenario.camera, GroundTexture::default())?,
+            dynamics: Box::new(quad),
+            controller: Box::new(ctrl),
+            target,
+            camera,
         })
     }
+}
+
+/// The paper's parts, the vehicle and controller unboxed.
+struct PaperParts {
+    quad: Quadrotor,
+    ctrl: CascadedController,
+    target: Box<dyn TargetMotion + Send>,
+    camera: Box<dyn Camera + Send>,
+}
+
+/// The paper's parts for `scenario`.
+fn paper_parts(scenario: &Scenario) -> Result<PaperParts> {
+    let params = QuadParams::preset(&scenario.vehicle)?;
+    let sim = SimConfig {
+        substep: scenario.substep,
+        ..SimConfig::default()
+    };
+    Ok(PaperParts {
+        quad: Quadrotor::new(params.clone(), sim)?,
+        ctrl: CascadedController::new(&params)?,
+        target: Box::new(Walker::new(scenario.effective_walker())?),
+        camera: cam_render::renderer(scenario.camera, GroundTexture::default())?,
+    })
 }
 
 /// The posed parts of a person of `target-walker` as render primitives (marked as the
@@ -157,16 +181,12 @@ impl Parts {
     /// The paper's vehicle and controller as the environment's fast path, with the
     /// paper's target and camera.
     pub(crate) fn paper_inline(scenario: &Scenario) -> Result<InlineParts> {
-        let params = QuadParams::preset(&scenario.vehicle)?;
-        let sim = SimConfig {
-            substep: scenario.substep,
-            ..SimConfig::default()
-        };
+        let p = paper_parts(scenario)?;
         Ok((
-            Vehicle::Paper(Quadrotor::new(params.clone(), sim)?),
-            LowLevel::Paper(CascadedController::new(&params)?),
-            Box::new(Walker::new(scenario.effective_walker())?),
-            cam_render::renderer(scenario.camera, GroundTexture::default())?,
+            Vehicle::Paper(p.quad),
+            LowLevel::Paper(p.ctrl),
+            p.target,
+            p.camera,
         ))
     }
 }
