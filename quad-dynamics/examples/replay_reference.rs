@@ -2,8 +2,8 @@
 //!
 //! ```text
 //! cargo run --release -p quad-dynamics --example replay_reference -- \
-//!     --params ../shared/reference/rotorpy_crazyflie_params.json \
-//!     ../shared/reference/rotorpy_reference_traj.json
+//!     --params quad-dynamics/tests/data/rotorpy_crazyflie_params.json \
+//!     quad-dynamics/tests/data/rotorpy_reference_traj.json
 //! ```
 //!
 //! Options: `--params FILE` (RotorPy JSON or this crate's TOML; default: the Crazyflie
