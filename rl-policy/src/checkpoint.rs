@@ -118,11 +118,16 @@ pub fn read_sidecar(path: &Path) -> Result<Sidecar> {
         path: sp.display().to_string(),
         source,
     })?;
+    parse_sidecar(&bytes, &sp)
+}
+
+/// Parses a sidecar held in memory; `origin` names it in errors.
+pub fn parse_sidecar(bytes: &[u8], origin: &Path) -> Result<Sidecar> {
     let s: Sidecar =
-        serde_json::from_slice(&bytes).map_err(|e| ckpt_err(&sp, format!("bad sidecar: {e}")))?;
+        serde_json::from_slice(bytes).map_err(|e| ckpt_err(origin, format!("bad sidecar: {e}")))?;
     if s.format != FORMAT {
         return Err(ckpt_err(
-            &sp,
+            origin,
             format!("format {:?}, expected {FORMAT:?}", s.format),
         ));
     }
@@ -135,7 +140,17 @@ pub fn read_tensors(path: &Path, device: &Device) -> Result<HashMap<String, Tens
         path: path.display().to_string(),
         source,
     })?;
-    let st = safetensors::SafeTensors::deserialize(&bytes)
+    parse_tensors(&bytes, path, device)
+}
+
+/// Parses safetensors bytes held in memory; `origin` names them in errors.
+pub fn parse_tensors(
+    bytes: &[u8],
+    origin: &Path,
+    device: &Device,
+) -> Result<HashMap<String, Tensor>> {
+    let path = origin;
+    let st = safetensors::SafeTensors::deserialize(bytes)
         .map_err(|e| ckpt_err(path, format!("not a readable safetensors file: {e}")))?;
     let mut out = HashMap::new();
     for (name, view) in st.tensors() {
@@ -214,6 +229,33 @@ impl TrackerNet {
     /// the sidecar and the tensors that are not the network's (an optimiser's state).
     pub fn load(path: &Path, device: &Device) -> Result<(Self, Sidecar, HashMap<String, Tensor>)> {
         let sidecar = read_sidecar(path)?;
+        // The sidecar is checked before the (larger) weights are read.
+        architecture_of(path, &sidecar)?;
+        let tensors = read_tensors(path, device)?;
+        Self::from_checkpoint_parts(path, sidecar, tensors, device)
+    }
+
+    /// [`TrackerNet::load`] from bytes held in memory (a checkpoint embedded in a binary or
+    /// received over a wire): the safetensors bytes and the sidecar's JSON; `origin` names
+    /// them in errors.
+    pub fn load_from_bytes(
+        weights: &[u8],
+        sidecar: &[u8],
+        origin: &Path,
+        device: &Device,
+    ) -> Result<(Self, Sidecar, HashMap<String, Tensor>)> {
+        let sidecar = parse_sidecar(sidecar, &sidecar_path(origin))?;
+        architecture_of(origin, &sidecar)?;
+        let tensors = parse_tensors(weights, origin, device)?;
+        Self::from_checkpoint_parts(origin, sidecar, tensors, device)
+    }
+
+    fn from_checkpoint_parts(
+        path: &Path,
+        sidecar: Sidecar,
+        mut tensors: HashMap<String, Tensor>,
+        device: &Device,
+    ) -> Result<(Self, Sidecar, HashMap<String, Tensor>)> {
         let arch = architecture_of(path, &sidecar)?;
         if sidecar.parameter_count != arch.parameter_count() {
             return Err(ckpt_err(
@@ -225,7 +267,6 @@ impl TrackerNet {
                 ),
             ));
         }
-        let mut tensors = read_tensors(path, device)?;
         let mut weights = BTreeMap::new();
         for (name, shape) in arch.parameter_shapes() {
             let t = tensors

@@ -35,7 +35,7 @@ pub enum EndReason {
 }
 
 /// Per-step information.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
 pub struct StepInfo {
     /// Control steps since the reset.
     pub step: u32,

@@ -2,7 +2,7 @@
 
 use ppo_aux::{EnvError, ObsSpec, VecEnv, VecStep};
 
-use crate::env::{DEPTH_LABEL, TrackingEnv};
+use crate::env::{DEPTH_LABEL, StepInfo, TrackingEnv};
 use crate::error::Result;
 use crate::scenario::Scenario;
 
@@ -38,6 +38,7 @@ struct Group<'a> {
     rewards: &'a mut [f32],
     term: &'a mut [bool],
     trunc: &'a mut [bool],
+    final_infos: &'a mut [StepInfo],
     errors: &'a mut [Option<String>],
 }
 
@@ -76,6 +77,7 @@ impl Group<'_> {
                         self.trunc[k] = s.truncated;
                         if s.terminated || s.truncated {
                             s.obs.write_rgb(&mut self.fin[k * ol..(k + 1) * ol]);
+                            self.final_infos[k] = s.info;
                             slot.episodes += 1;
                             slot.env.reset(episode_seed(seed, i, slot.episodes))?;
                         }
@@ -108,6 +110,8 @@ pub struct TrackingVecEnv {
     rewards: Vec<f32>,
     terminated: Vec<bool>,
     truncated: Vec<bool>,
+    /// The last step's information of environments whose episode ended in it.
+    final_infos: Vec<StepInfo>,
     masks: Vec<u8>,
     mid: Vec<f32>,
     errors: Vec<Option<String>>,
@@ -186,6 +190,7 @@ impl TrackingVecEnv {
             rewards: vec![0.0; n],
             terminated: vec![false; n],
             truncated: vec![false; n],
+            final_infos: vec![StepInfo::default(); n],
             masks: vec![0; n * spec.mask_len()],
             mid: vec![0.0; n * spec.depth_label_len()],
             errors: vec![None; n],
@@ -200,7 +205,21 @@ impl TrackingVecEnv {
         self.slots.iter().map(|s| &s.env)
     }
 
-    fn view(&self) -> VecStep<'_> {
+    /// The information of each environment's current observation (after an automatic
+    /// reset, the new episode's first).
+    pub fn infos(&self) -> impl Iterator<Item = &StepInfo> {
+        self.slots.iter().map(|s| s.env.info())
+    }
+
+    /// The last step's information of each environment whose episode ended in the latest
+    /// [`VecEnv::step`] (the companion of `final_obs`; stale where the episode did not end).
+    pub fn final_infos(&self) -> &[StepInfo] {
+        &self.final_infos
+    }
+
+    /// The buffers of the latest [`VecEnv::reset`] or [`VecEnv::step`]: what that call
+    /// returned, readable again without stepping.
+    pub fn last(&self) -> VecStep<'_> {
         VecStep {
             obs: &self.obs,
             rewards: &self.rewards,
@@ -256,13 +275,20 @@ impl TrackingVecEnv {
             .zip(self.rewards.chunks_mut(g))
             .zip(self.terminated.chunks_mut(g))
             .zip(self.truncated.chunks_mut(g))
+            .zip(self.final_infos.chunks_mut(g))
             .zip(self.errors.chunks_mut(g))
             .enumerate()
             .map(
                 |(
                     k,
                     (
-                        ((((((((slots, actions), obs), fin), masks), mid), rewards), term), trunc),
+                        (
+                            (
+                                (((((((slots, actions), obs), fin), masks), mid), rewards), term),
+                                trunc,
+                            ),
+                            final_infos,
+                        ),
                         errors,
                     ),
                 )| Group {
@@ -276,6 +302,7 @@ impl TrackingVecEnv {
                     rewards,
                     term,
                     trunc,
+                    final_infos,
                     errors,
                 },
             );
@@ -307,7 +334,7 @@ impl VecEnv for TrackingVecEnv {
         self.seed = seed;
         self.run(Op::Reset, &[]);
         self.first_error()?;
-        Ok(self.view())
+        Ok(self.last())
     }
 
     fn step(&mut self, actions: &[f32]) -> Result<VecStep<'_>, EnvError> {
@@ -324,7 +351,7 @@ impl VecEnv for TrackingVecEnv {
         }
         self.run(Op::Step, actions);
         self.first_error()?;
-        Ok(self.view())
+        Ok(self.last())
     }
 
     /// The oracle's actions (velocity mode only): a PD on the true distance and bearing.

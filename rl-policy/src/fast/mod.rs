@@ -217,6 +217,17 @@ impl FastNet {
         Ok((Self::from_reference(&net)?, sidecar))
     }
 
+    /// [`FastNet::load`] from a checkpoint held in memory ([`TrackerNet::load_from_bytes`]).
+    pub fn load_from_bytes(
+        weights: &[u8],
+        sidecar: &[u8],
+        origin: &std::path::Path,
+    ) -> Result<(Self, crate::Sidecar)> {
+        let (net, sidecar, _) =
+            TrackerNet::load_from_bytes(weights, sidecar, origin, &Device::Cpu)?;
+        Ok((Self::from_reference(&net)?, sidecar))
+    }
+
     /// The same network as a [`TrackerNet`] (the reference).
     pub fn to_reference(&self) -> Result<TrackerNet> {
         let mut state = self.state_tensors();

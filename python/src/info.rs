@@ -1,0 +1,74 @@
+//! The `info` dictionaries: the free labels and the true errors of each step.
+
+use numpy::PyArray1;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use tracking_bench::{EndReason, StepInfo};
+
+/// Gymnasium-style name of an end reason.
+pub(crate) fn end_name(e: Option<EndReason>) -> Option<&'static str> {
+    e.map(|e| match e {
+        EndReason::OutOfView => "out_of_view",
+        EndReason::Distance => "distance",
+        EndReason::TargetFinished => "target_finished",
+        EndReason::Crash => "crash",
+        EndReason::StepLimit => "step_limit",
+    })
+}
+
+/// The scalar entries of one environment's info: step, rho, phi, the errors against the
+/// reward's set point (`distance_error = rho - rho_d`, `yaw_error = phi`), target pixels,
+/// altitude, end reason.
+pub(crate) fn scalars<'py>(
+    py: Python<'py>,
+    i: &StepInfo,
+    rho_d: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("step", i.step)?;
+    d.set_item("rho", i.rho)?;
+    d.set_item("phi", i.phi)?;
+    d.set_item("distance_error", i.rho - rho_d)?;
+    d.set_item("yaw_error", i.phi)?;
+    d.set_item("target_pixels", i.target_pixels)?;
+    d.set_item("altitude", i.altitude)?;
+    d.set_item("end_reason", end_name(i.end))?;
+    Ok(d)
+}
+
+/// The batched scalar entries of several environments (one array per key, Gymnasium's
+/// vector layout, with the `_key` masks given by `present`).
+pub(crate) fn batched<'py>(
+    py: Python<'py>,
+    infos: &[StepInfo],
+    present: &[bool],
+    rho_d: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    let put = |key: &str, values: Bound<'py, PyAny>| -> PyResult<()> {
+        d.set_item(key, values)?;
+        d.set_item(format!("_{key}"), PyArray1::from_slice(py, present))?;
+        Ok(())
+    };
+    let f = |g: &dyn Fn(&StepInfo) -> f64| PyArray1::from_iter(py, infos.iter().map(g));
+    put(
+        "step",
+        PyArray1::from_iter(py, infos.iter().map(|i| i.step as i64)).into_any(),
+    )?;
+    put("rho", f(&|i| i.rho).into_any())?;
+    put("phi", f(&|i| i.phi).into_any())?;
+    put("distance_error", f(&|i| i.rho - rho_d).into_any())?;
+    put("yaw_error", f(&|i| i.phi).into_any())?;
+    put(
+        "target_pixels",
+        PyArray1::from_iter(py, infos.iter().map(|i| i.target_pixels as i64)).into_any(),
+    )?;
+    put("altitude", f(&|i| i.altitude).into_any())?;
+    let reasons: Vec<Option<&str>> = infos.iter().map(|i| end_name(i.end)).collect();
+    let np = py.import("numpy")?;
+    let obj = np
+        .getattr("array")?
+        .call1((reasons, np.getattr("object_")?))?;
+    put("end_reason", obj)?;
+    Ok(d)
+}
