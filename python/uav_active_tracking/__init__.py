@@ -7,7 +7,8 @@ environment (Rust) as Gymnasium environments, and the Table A1 network's checkpo
 >>> obs.shape, obs.dtype
 ((3, 64, 64, 3), dtype('uint8'))
 
-``make`` gives a :class:`gymnasium.Env`, ``make_vec`` a :class:`gymnasium.vector.VectorEnv`
+``make`` gives a :class:`gymnasium.Env` (also ``gymnasium.make("uav_active_tracking/Tracking-v0",
+scenario=...)``), ``make_vec`` a :class:`gymnasium.vector.VectorEnv`
 stepped by Rust threads. The scenarios shipped with the package load by name
 (:func:`shipped_scenarios`); any other is a path to a TOML file. :class:`Model` flies a
 checkpoint (``Model.shipped("learned")`` is the paper's method, trained here);
@@ -38,3 +39,20 @@ __all__ = [
 ]
 
 __version__ = "0.1.0"
+
+
+def _register() -> None:
+    import gymnasium
+
+    if "uav_active_tracking/Tracking-v0" not in gymnasium.registry:
+        gymnasium.register(
+            "uav_active_tracking/Tracking-v0",
+            entry_point="uav_active_tracking.envs:TrackingEnv",
+            vector_entry_point="uav_active_tracking.envs:TrackingVectorEnv",
+            # The scenario's own step limit truncates; no TimeLimit wrapper on top.
+            max_episode_steps=None,
+            disable_env_checker=True,
+        )
+
+
+_register()

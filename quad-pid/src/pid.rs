@@ -6,7 +6,7 @@ use crate::error::{Error, Result};
 
 /// How the integrator is kept from winding up while the output saturates.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case", tag = "kind")]
+#[serde(rename_all = "snake_case", tag = "kind", from = "AntiWindupRepr")]
 pub enum AntiWindup {
     /// No protection beyond the integral limit.
     None,
@@ -20,6 +20,26 @@ pub enum AntiWindup {
         /// Tracking gain, 1/s.
         gain: f64,
     },
+}
+
+/// What a config file holds: empty struct variants, because serde ignores unknown keys
+/// beside the tag of an internally tagged unit variant.
+#[derive(Deserialize)]
+#[serde(rename_all = "snake_case", tag = "kind", deny_unknown_fields)]
+enum AntiWindupRepr {
+    None {},
+    Clamping {},
+    BackCalculation { gain: f64 },
+}
+
+impl From<AntiWindupRepr> for AntiWindup {
+    fn from(r: AntiWindupRepr) -> Self {
+        match r {
+            AntiWindupRepr::None {} => AntiWindup::None,
+            AntiWindupRepr::Clamping {} => AntiWindup::Clamping,
+            AntiWindupRepr::BackCalculation { gain } => AntiWindup::BackCalculation { gain },
+        }
+    }
 }
 
 /// Gains and limits of a [`Pid`]. Units: `kp` in output units per error unit, `ki` per error
@@ -366,5 +386,37 @@ mod tests {
             })
             .is_err()
         );
+    }
+}
+
+#[cfg(test)]
+mod config_tests {
+    use super::*;
+
+    #[test]
+    fn anti_windup_parses_and_rejects_unknown_keys_beside_every_tag() {
+        let ok = |t: &str| toml::from_str::<AntiWindup>(t).unwrap();
+        assert_eq!(ok("kind = \"none\""), AntiWindup::None);
+        assert_eq!(ok("kind = \"clamping\""), AntiWindup::Clamping);
+        assert_eq!(
+            ok("kind = \"back_calculation\"\ngain = 2.0"),
+            AntiWindup::BackCalculation { gain: 2.0 }
+        );
+        for t in [
+            "kind = \"none\"\ngain = 1.0",
+            "kind = \"clamping\"\nlimit = 1.0",
+            "kind = \"back_calculation\"\ngain = 2.0\nextra = 1",
+        ] {
+            assert!(toml::from_str::<AntiWindup>(t).is_err(), "{t}");
+        }
+        // Serialising and parsing again gives the same value.
+        for a in [
+            AntiWindup::None,
+            AntiWindup::Clamping,
+            AntiWindup::BackCalculation { gain: 0.5 },
+        ] {
+            let text = toml::to_string(&a).unwrap();
+            assert_eq!(toml::from_str::<AntiWindup>(&text).unwrap(), a);
+        }
     }
 }

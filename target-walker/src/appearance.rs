@@ -94,7 +94,7 @@ impl Palette {
 
 /// How the colours evolve during an episode.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case", tag = "kind", deny_unknown_fields)]
+#[serde(rename_all = "snake_case", tag = "kind", from = "AppearanceRepr")]
 pub enum Appearance {
     /// A fixed palette for the whole episode.
     Fixed {
@@ -105,6 +105,26 @@ pub enum Appearance {
     RandomPerEpisode,
     /// A new random colour for every part at every step (the paper's visual randomisation).
     RandomPerStep,
+}
+
+/// What a config file holds. serde ignores unknown keys beside the tag of an internally
+/// tagged unit variant even with `deny_unknown_fields`; empty struct variants reject them.
+#[derive(Deserialize)]
+#[serde(rename_all = "snake_case", tag = "kind", deny_unknown_fields)]
+enum AppearanceRepr {
+    Fixed { palette: Palette },
+    RandomPerEpisode {},
+    RandomPerStep {},
+}
+
+impl From<AppearanceRepr> for Appearance {
+    fn from(r: AppearanceRepr) -> Self {
+        match r {
+            AppearanceRepr::Fixed { palette } => Appearance::Fixed { palette },
+            AppearanceRepr::RandomPerEpisode {} => Appearance::RandomPerEpisode,
+            AppearanceRepr::RandomPerStep {} => Appearance::RandomPerStep,
+        }
+    }
 }
 
 impl Default for Appearance {

@@ -13,7 +13,7 @@ use crate::speed::SpeedProfile;
 
 /// Where the path comes from.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case", tag = "kind")]
+#[serde(rename_all = "snake_case", tag = "kind", deny_unknown_fields)]
 pub enum PathSpec {
     /// A new random path at every reset (the paper's path randomisation).
     Random(RandomPathConfig),
