@@ -3,6 +3,9 @@
 //! with pyo3 and rust-numpy. The Gymnasium classes that users meet are written in Python
 //! on top of these (`uav_active_tracking/envs.py`).
 
+// pyo3 hands method arguments (arrays, errors) over by value.
+#![allow(clippy::needless_pass_by_value)]
+
 use pyo3::exceptions::{PyOSError, PyValueError};
 use pyo3::prelude::*;
 
