@@ -137,3 +137,13 @@ def test_same_seed_gives_the_rust_envs_observations():
         if term or trunc:
             break
     assert rows == rust
+
+
+def test_gymnasiums_own_vector_envs_batch_the_info():
+    """SyncVectorEnv over make(): every info value batches (the u64 episode seed too)."""
+    import gymnasium as gym
+
+    venv = gym.vector.SyncVectorEnv([lambda: uat.make("train") for _ in range(2)])
+    _, info = venv.reset(seed=2**63 + 5)
+    assert info["episode_seed"].dtype == np.uint64
+    venv.step(venv.action_space.sample())

@@ -105,7 +105,9 @@ class TrackingEnv(gym.Env):
         episode = _native.episode_seed(self._base, 0, self._episode)
         self._episode += 1
         obs, info = self._native.reset(episode)
-        info["episode_seed"] = episode
+        # A u64: as numpy.uint64, so that vector wrappers batch it (a Python int above
+        # 2**63 overflows their int64 arrays).
+        info["episode_seed"] = np.uint64(episode)
         return _to_layout(obs, self.layout), info
 
     def step(self, action):
