@@ -131,7 +131,11 @@ class TrackerNet(nn.Module):
         return t.permute(0, 1, 4, 2, 3).to(torch.float32) / 255.0
 
     def forward(self, obs) -> dict[str, torch.Tensor]:
-        x = self.prepare(obs)
+        return self.forward_prepared(self.prepare(obs))
+
+    def forward_prepared(self, x: torch.Tensor) -> dict[str, torch.Tensor]:
+        """:meth:`forward` on ``(B, frames, C, H, W)`` floats in [0, 1] (what the Rust
+        network takes; the benches time this)."""
         b, f, c, h, w = x.shape
         z = self.enc(x.reshape(b * f, c, h, w)).reshape(b, f, h, w)
         # Concat: newest frame first, each followed by its difference with the one before.

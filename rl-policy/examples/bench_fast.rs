@@ -1,5 +1,6 @@
-//! Times [`FastNet`], the fused CPU engine, on the figures of the PyTorch reference bench
-//! (`../shared/reference/torch_policy_bench.py`), with and without frame sharing.
+//! Times [`FastNet`], the fused CPU engine, on the figures of the PyTorch bench
+//! (`rl-policy/scripts/torch_bench.py`, run by `scripts/compare_torch.sh`), with and
+//! without frame sharing.
 //!
 //! `cargo run --release -p rl-policy --example bench_fast -- [--train-batch 640]
 //! [--chunk-len 32] [--envs 16] [--reps 5] [--torch-json FILE]...`
@@ -13,8 +14,10 @@
 //!   (frames shared) and of independent observations (nothing shared: PyTorch's work);
 //! - the process's peak resident memory after all of it.
 //!
-//! With `--torch-json` (files written by `torch_policy_bench.py`, run just before on the
-//! same machine) it prints the ratios. The last line is
+//! With `--torch-json` (files written by `scripts/torch_bench.py`, run just before on the
+//! same machine) it prints the ratios, and when one of them is torch.compile's the last
+//! line is `train_unshared_ratio=.. train_shared_samples_per_s=.. infer_b1_ratio=..
+//! rollout_ratio=.. peak_mem_mb=..` (ratios against torch.compile); otherwise
 //! `train_samples_per_s=.. infer_b1_ms=.. rollout_obs_per_s=.. peak_mem_mb=..`.
 
 use std::time::Instant;
@@ -207,6 +210,8 @@ fn main() -> Result<()> {
         "train_unshared_samples_per_s={train_plain:.1} (independent observations) train_samples_per_s={train_shared:.1} (runs of {chunk_len} steps) minibatch={train_batch}"
     );
 
+    // (a, c, d) against torch.compile, for the last line.
+    let mut compiled: Option<(f64, f64, f64)> = None;
     for path in args.all("--torch-json") {
         let text = std::fs::read_to_string(&path).map_err(|e| Error::Io {
             path: path.clone(),
@@ -235,6 +240,13 @@ fn main() -> Result<()> {
                 .unwrap_or_default()
         );
         if let (Some(tt), Some(tb), Some(t64)) = (t_train, t_b1, t_b64) {
+            if v["compile"].as_bool() == Some(true) {
+                compiled = Some((
+                    train_plain / tt,
+                    tb / infer_b1_ms,
+                    rollout_cached / t64,
+                ));
+            }
             println!(
                 "{label}: train {tt:.1} samples/s (ours/theirs {:.2}x shared, {:.2}x unshared), infer_b1 {tb:.3} ms (theirs/ours {:.2}x), b64 {t64:.0} obs/s (our rollout {:.2}x)",
                 train_shared / tt,
@@ -246,8 +258,15 @@ fn main() -> Result<()> {
             println!("{label}: {path} lacks the expected fields");
         }
     }
-    println!(
-        "train_samples_per_s={train_shared:.1} infer_b1_ms={infer_b1_ms:.3} rollout_obs_per_s={rollout_cached:.0} peak_mem_mb={peak:.0}"
-    );
+    match compiled {
+        // a = train, independent samples, ours / torch.compile; c = torch.compile batch-1
+        // ms / ours; d = our rollout obs/s with its cache / torch.compile batch-64 obs/s.
+        Some((a, c, d)) => println!(
+            "train_unshared_ratio={a:.2} train_shared_samples_per_s={train_shared:.1} infer_b1_ratio={c:.2} rollout_ratio={d:.2} peak_mem_mb={peak:.0}"
+        ),
+        None => println!(
+            "train_samples_per_s={train_shared:.1} infer_b1_ms={infer_b1_ms:.3} rollout_obs_per_s={rollout_cached:.0} peak_mem_mb={peak:.0}"
+        ),
+    }
     Ok(())
 }

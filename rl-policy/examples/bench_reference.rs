@@ -1,5 +1,4 @@
-//! Times the candle reference network the way `../shared/reference/torch_policy_bench.py`
-//! times PyTorch: batch-1 latency, batch-64 throughput, and forward + backward + Adam on a
+//! Times the candle reference network the way `scripts/torch_bench.py` times PyTorch: batch-1 latency, batch-64 throughput, and forward + backward + Adam on a
 //! 640-sample minibatch, with the process's peak memory.
 //!
 //! `cargo run --release -p rl-policy --example bench_reference -- [--train-batch 640] [--reps 3]`

@@ -1,15 +1,25 @@
 #!/usr/bin/env bash
-# Side-by-side: the PyTorch reference bench (eager and torch.compile, 2 threads), then
-# bench_fast on the same machine, which prints the ratios. Needs the venv of
-# ../shared/reference/torch-policy-bench.md:
-#   python3 -m venv .venv-torch && .venv-torch/bin/pip install torch numpy
+# Side by side, in one run on this machine: this repository's PyTorch version of the network
+# (eager and torch.compile, 2 threads; rl-policy/scripts/torch_bench.py), then bench_fast,
+# which prints the ratios. Without PYTHON it makes its own venv (rl-policy/scripts/.venv)
+# from the pinned requirements.txt.
+#   bash rl-policy/scripts/compare_torch.sh        # REPS=7 by default
+# Last line: train_unshared_ratio=.. train_shared_samples_per_s=.. infer_b1_ratio=..
+#            rollout_ratio=.. peak_mem_mb=..
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-ref=../shared/reference/torch_policy_bench.py
-out=torch-bench-results
-py=${PYTHON:-.venv-torch/bin/python}
+here=rl-policy/scripts
+out=${OUT:-target/torch-bench}
 reps=${REPS:-7}
-"$py" "$ref" --threads 2 --reps "$reps" --out-dir "$out" > /dev/null
-"$py" "$ref" --threads 2 --reps "$reps" --compile --out-dir "$out" > /dev/null
+if [ -z "${PYTHON:-}" ]; then
+  if [ ! -x "$here/.venv/bin/python" ]; then
+    python3 -m venv "$here/.venv"
+    "$here/.venv/bin/pip" install -q -r "$here/requirements.txt"
+  fi
+  PYTHON="$here/.venv/bin/python"
+fi
+cargo build --release -q -p rl-policy --example bench_fast
+"$PYTHON" "$here/torch_bench.py" --threads 2 --reps "$reps" --out "$out/torch_eager.json"
+"$PYTHON" "$here/torch_bench.py" --threads 2 --reps "$reps" --compile --out "$out/torch_compile.json"
 cargo run --release -q -p rl-policy --example bench_fast -- --reps "$reps" \
-  --torch-json "$out/torch_threads2.json" --torch-json "$out/torch_threads2_compile.json"
+  --torch-json "$out/torch_eager.json" --torch-json "$out/torch_compile.json"

@@ -6,8 +6,8 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Result, invalid};
 
 /// Architecture of [`TrackerNet`](crate::TrackerNet). `Default` is the paper's hierarchical
-/// controller (Table A1) with the channel counts of `../shared/reference/torch_policy_bench.py`,
-/// 356,623 weights plus the 2 log-standard-deviations of the Gaussian head.
+/// controller (Table A1) with the channel choices of the crate documentation (shared by the
+/// PyTorch module `python/uav_active_tracking/torch_net.py`), 356,623 weights plus the 2 log-standard-deviations of the Gaussian head.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TrackerNetConfig {

@@ -1,4 +1,4 @@
-//! A stand-in training step (the loss of `../shared/reference/torch_policy_bench.py`), for
+//! A stand-in training step (the loss `scripts/torch_bench.py` times in PyTorch), for
 //! benchmarks that compare like with like against PyTorch, and a peak-memory reading.
 
 use candle_core::{DType, Device, Tensor};

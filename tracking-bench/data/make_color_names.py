@@ -1,14 +1,16 @@
 #!/usr/bin/env python3
-"""Packs OpenCV's 32768 x 10 colour-names table (../shared/reference/color-names-10d.csv)
-into color_names_10d.bin: a little-endian f32 scale, then 327,680 little-endian i16
-values, row-major, value = i16 * scale. Max abs quantisation error: scale / 2.
+"""Packs OpenCV's 32768 x 10 colour-names table (color-names-10d.csv.gz, beside this
+script: OpenCV's ColorNames table as CSV) into color_names_10d.bin: a little-endian f32
+scale, then 327,680 little-endian i16 values, row-major, value = i16 * scale. Max abs
+quantisation error: scale / 2.
 
-Usage: python3 make_color_names.py ../../../shared/reference/color-names-10d.csv
+Usage (in this folder): python3 make_color_names.py color-names-10d.csv.gz
 """
-import struct, sys
+import gzip, struct, sys
 
 rows = []
-with open(sys.argv[1]) as f:
+opener = gzip.open if sys.argv[1].endswith('.gz') else open
+with opener(sys.argv[1], 'rt') as f:
     for line in f:
         if line.startswith('#') or not line.strip():
             continue

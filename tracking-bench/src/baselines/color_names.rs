@@ -4,8 +4,8 @@
 //!
 //! Shipped as `data/color_names_10d.bin` (a little-endian f32 scale, then the values as
 //! little-endian i16 times that scale; 655 kB instead of the CSV's 2.9 MB; largest
-//! quantisation error 1.2e-5), made by `data/make_color_names.py` from
-//! `../shared/reference/color-names-10d.csv`.
+//! quantisation error 1.2e-5), made by `data/make_color_names.py` from OpenCV's table in
+//! `data/color-names-10d.csv.gz` (in the repository, not in the package).
 
 use std::sync::OnceLock;
 
