@@ -241,11 +241,7 @@ fn main() -> Result<()> {
         );
         if let (Some(tt), Some(tb), Some(t64)) = (t_train, t_b1, t_b64) {
             if v["compile"].as_bool() == Some(true) {
-                compiled = Some((
-                    train_plain / tt,
-                    tb / infer_b1_ms,
-                    rollout_cached / t64,
-                ));
+                compiled = Some((train_plain / tt, tb / infer_b1_ms, rollout_cached / t64));
             }
             println!(
                 "{label}: train {tt:.1} samples/s (ours/theirs {:.2}x shared, {:.2}x unshared), infer_b1 {tb:.3} ms (theirs/ours {:.2}x), b64 {t64:.0} obs/s (our rollout {:.2}x)",
