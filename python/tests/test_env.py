@@ -147,3 +147,20 @@ def test_gymnasiums_own_vector_envs_batch_the_info():
     _, info = venv.reset(seed=2**63 + 5)
     assert info["episode_seed"].dtype == np.uint64
     venv.step(venv.action_space.sample())
+
+
+def test_motor_scenarios_take_four_thrusts(tmp_path):
+    p = tmp_path / "motor.toml"
+    p.write_text('action = "motor"\n' + uat.shipped_scenario_toml("train"))
+    env = uat.make(str(p), seed=0)
+    assert env.action_space.shape == (4,)
+    env.reset()
+    # Hover-ish thrust for a few steps, then the wrong size is an error.
+    for _ in range(3):
+        env.step(np.zeros(4, np.float32))
+    with pytest.raises(uat.TrackingError, match="expected 4"):
+        env.step(np.zeros(2, np.float32))
+    with pytest.raises(uat.TrackingError, match="motor"):
+        env.expert_action()
+    venv = uat.make_vec(2, str(p), seed=0)
+    assert venv.single_action_space.shape == (4,)
