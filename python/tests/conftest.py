@@ -21,19 +21,31 @@ def fnv1a(data: bytes) -> int:
     return h
 
 
-def cargo_run(*args: str, timeout: float = 900) -> str:
-    """Runs `cargo run --release -q -p tracking-bench ...` in the checkout; skips the test
-    where there is no cargo (an installed wheel without its sources)."""
+def rust_program(kind: str, name: str) -> Path:
+    """Builds a binary (``kind="bin"``) or example of the checkout and returns its path. The
+    build names the whole workspace, so its features are the ones `cargo test --workspace
+    --release` resolves and its artefacts are reused (a `cargo run -p tracking-bench` would
+    resolve fewer features and rebuild half the dependency tree). Skips the test where there
+    is no cargo (an installed wheel without its sources)."""
     cargo = shutil.which("cargo")
     if cargo is None or not (REPO / "Cargo.toml").exists():
         pytest.skip("needs the Rust checkout and cargo")
     out = subprocess.run(
-        [cargo, "run", "--release", "-q", "-p", "tracking-bench", *args],
+        [cargo, "build", "--release", "-q", "--workspace", f"--{kind}", name],
         cwd=REPO,
         capture_output=True,
         text=True,
-        timeout=timeout,
-        env={**os.environ},
+        timeout=1800,
+    )
+    assert out.returncode == 0, out.stderr[-4000:]
+    target = Path(os.environ.get("CARGO_TARGET_DIR", REPO / "target"))
+    return target / "release" / ("examples" if kind == "example" else "") / name
+
+
+def run_program(path: Path, *args: str, timeout: float = 900) -> str:
+    """Runs a program built by :func:`rust_program` in the checkout; returns its stdout."""
+    out = subprocess.run(
+        [str(path), *args], cwd=REPO, capture_output=True, text=True, timeout=timeout
     )
     assert out.returncode == 0, out.stderr[-4000:]
     return out.stdout

@@ -7,7 +7,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import uav_active_tracking as uat
-from conftest import cargo_run, fnv1a
+from conftest import fnv1a, run_program, rust_program
 
 
 @pytest.mark.parametrize("layout", ["frames", "chw", "hwc"])
@@ -117,7 +117,8 @@ def test_same_seed_gives_the_rust_envs_observations():
     """The digest of every observation of an oracle-flown episode equals the Rust env's
     (`examples/episode_digest.rs`), step by step."""
     seed, steps = 7, 60
-    lines = cargo_run("--example", "episode_digest", "--", "train", str(seed), str(steps))
+    digest = rust_program("example", "episode_digest")
+    lines = run_program(digest, "train", str(seed), str(steps))
     rust = [line.split() for line in lines.strip().splitlines()]
     env = uat.make("train")
     obs, info = env.reset(seed=seed)

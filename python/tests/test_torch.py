@@ -12,7 +12,7 @@ pytest.importorskip("safetensors")
 import uav_active_tracking as uat  # noqa: E402
 from uav_active_tracking.torch_net import TrackerNet, TrackerNetConfig  # noqa: E402
 
-from conftest import cargo_run  # noqa: E402
+from conftest import run_program, rust_program  # noqa: E402
 
 TOL = 1e-4
 
@@ -81,8 +81,8 @@ def test_the_torch_saved_shipped_model_flies_the_same_episode_in_rust(tmp_path):
     path = tmp_path / "from_torch.safetensors"
     TrackerNet.from_checkpoint("learned").save_checkpoint(path)
     seed = 31
-    out = cargo_run(
-        "--",
+    out = run_program(
+        rust_program("bin", "tracking-bench"),
         "rollout",
         "--controller",
         "learned",
