@@ -23,6 +23,6 @@ pub use appearance::{Appearance, BodyPart, Palette};
 pub use body::{BodyConfig, PRIMITIVES, Primitive, Shape};
 pub use error::{Error, Result};
 pub use path::{Path, RandomPathConfig};
-pub use speed::SpeedProfile;
+pub use speed::{SpeedProfile, SpeedState};
 pub use spline::BSpline;
 pub use walker::{PathSpec, TargetMotion, TargetState, Walker, WalkerConfig};

@@ -1,4 +1,5 @@
-//! Walking speed: random per step (the paper's speed randomisation) or a fixed profile.
+//! Walking speed: random per step (the paper's speed randomisation), random segments of
+//! steady walking and standing, or a fixed profile.
 
 use rand::Rng;
 use serde::{Deserialize, Serialize};
@@ -26,6 +27,30 @@ pub enum SpeedProfile {
         /// Segment speeds, m/s.
         speeds: Vec<f64>,
     },
+    /// Random segments of steady walking: each lasts a duration uniform in
+    /// `[min_duration, max_duration]` s and holds one speed, 0 (standing) with probability
+    /// `stop_probability`, otherwise uniform in `[0, max]` (a deviation from the paper's
+    /// per-step draw for training variety: long stretches near `max`, and stops).
+    RandomSegments {
+        /// Largest speed, m/s.
+        max: f64,
+        /// Shortest segment, s.
+        min_duration: f64,
+        /// Longest segment, s.
+        max_duration: f64,
+        /// Probability that a segment stands still.
+        stop_probability: f64,
+    },
+}
+
+/// What a [`SpeedProfile`] carries from one step to the next: the current segment of
+/// [`SpeedProfile::RandomSegments`] (the other profiles keep nothing).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SpeedState {
+    /// Time the current segment ends, s (0 before the first step).
+    pub segment_end: f64,
+    /// The current segment's speed, m/s.
+    pub segment_speed: f64,
 }
 
 impl Default for SpeedProfile {
@@ -51,6 +76,33 @@ impl SpeedProfile {
         };
         match self {
             SpeedProfile::Random { max } => check("speed.max", *max),
+            SpeedProfile::RandomSegments {
+                max,
+                min_duration,
+                max_duration,
+                stop_probability,
+            } => {
+                check("speed.max", *max)?;
+                if !(min_duration.is_finite() && *min_duration > 0.0) {
+                    return Err(invalid(
+                        "speed.min_duration",
+                        format!("must be finite and positive, got {min_duration}"),
+                    ));
+                }
+                if !(max_duration.is_finite() && max_duration >= min_duration) {
+                    return Err(invalid(
+                        "speed.max_duration",
+                        format!("must be finite and at least min_duration, got {max_duration}"),
+                    ));
+                }
+                if !(0.0..=1.0).contains(stop_probability) {
+                    return Err(invalid(
+                        "speed.stop_probability",
+                        format!("must be in [0, 1], got {stop_probability}"),
+                    ));
+                }
+                Ok(())
+            }
             SpeedProfile::Constant { speed } => check("speed.speed", *speed),
             SpeedProfile::Schedule { durations, speeds } => {
                 if durations.len() != speeds.len() || speeds.is_empty() {
@@ -76,17 +128,35 @@ impl SpeedProfile {
     /// The largest speed the profile can produce, m/s.
     pub fn max_speed(&self) -> f64 {
         match self {
-            SpeedProfile::Random { max } => *max,
+            SpeedProfile::Random { max } | SpeedProfile::RandomSegments { max, .. } => *max,
             SpeedProfile::Constant { speed } => *speed,
             SpeedProfile::Schedule { speeds, .. } => speeds.iter().cloned().fold(0.0, f64::max),
         }
     }
 
-    /// The speed for the step that starts at time `t` (s).
+    /// The speed for the step that starts at time `t` (s); `state` is the profile's state
+    /// from the previous step (`SpeedState::default()` at the start of an episode).
     #[inline]
-    pub fn speed(&self, t: f64, rng: &mut impl Rng) -> f64 {
+    pub fn speed(&self, t: f64, state: &mut SpeedState, rng: &mut impl Rng) -> f64 {
         match self {
             SpeedProfile::Random { max } => max * rng.random::<f64>(),
+            SpeedProfile::RandomSegments {
+                max,
+                min_duration,
+                max_duration,
+                stop_probability,
+            } => {
+                while t >= state.segment_end {
+                    let d = min_duration + (max_duration - min_duration) * rng.random::<f64>();
+                    state.segment_end += d;
+                    state.segment_speed = if rng.random::<f64>() < *stop_probability {
+                        0.0
+                    } else {
+                        max * rng.random::<f64>()
+                    };
+                }
+                state.segment_speed
+            }
             SpeedProfile::Constant { speed } => *speed,
             SpeedProfile::Schedule { durations, speeds } => {
                 let mut acc = 0.0;

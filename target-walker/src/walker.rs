@@ -9,7 +9,7 @@ use crate::appearance::{Appearance, Palette};
 use crate::body::{BodyConfig, PRIMITIVES, Primitive, Shape};
 use crate::error::{Error, Result};
 use crate::path::{Path, RandomPathConfig};
-use crate::speed::SpeedProfile;
+use crate::speed::{SpeedProfile, SpeedState};
 
 /// Where the path comes from.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -215,6 +215,7 @@ pub struct Walker {
     path: Path,
     rng: ChaCha8Rng,
     cursor: usize,
+    speed_state: SpeedState,
     state: TargetState,
 }
 
@@ -230,6 +231,7 @@ impl Walker {
             path,
             rng,
             cursor: 0,
+            speed_state: SpeedState::default(),
             state,
         };
         w.reset(0)?;
@@ -290,6 +292,7 @@ impl TargetMotion for Walker {
         self.state.speed = 0.0;
         self.state.finished = false;
         self.cursor = 0;
+        self.speed_state = SpeedState::default();
         self.update_pose();
         Ok(())
     }
@@ -307,7 +310,10 @@ impl TargetMotion for Walker {
                 format!("must be finite and positive, got {dt}"),
             ));
         }
-        let speed = self.config.speed.speed(self.state.time, &mut self.rng);
+        let speed = self
+            .config
+            .speed
+            .speed(self.state.time, &mut self.speed_state, &mut self.rng);
         if let Appearance::RandomPerStep = self.config.appearance {
             self.state.palette = Palette::random(&mut self.rng);
         }

@@ -262,3 +262,84 @@ fn shapes_convert_to_parry() {
         assert!(shape.contains_point(&pose, q));
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 32, ..ProptestConfig::default() })]
+
+    /// Random segments: every speed in [0, max], constant within a segment, each segment's
+    /// length within [min, max] duration (up to a step), and the same seed gives the same
+    /// speeds.
+    #[test]
+    fn random_segments_hold_steady_speeds(
+        max in 0.1f64..1.0,
+        min_d in 0.2f64..2.0,
+        extra in 0.0f64..3.0,
+        stop in 0.0f64..1.0,
+        seed in any::<u64>(),
+    ) {
+        let cfg = WalkerConfig {
+            path: PathSpec::Random(RandomPathConfig { length: 1000.0, ..RandomPathConfig::default() }),
+            speed: SpeedProfile::RandomSegments {
+                max,
+                min_duration: min_d,
+                max_duration: min_d + extra,
+                stop_probability: stop,
+            },
+            ..WalkerConfig::default()
+        };
+        let dt = 0.05;
+        let run = |seed: u64| {
+            let mut w = Walker::new(cfg.clone()).unwrap();
+            w.reset(seed).unwrap();
+            (0..600).map(|_| { w.step(dt).unwrap(); w.state().speed }).collect::<Vec<f64>>()
+        };
+        let speeds = run(seed);
+        prop_assert_eq!(&speeds, &run(seed));
+        prop_assert!(speeds.iter().all(|&v| (0.0..=max).contains(&v)));
+        // Lengths of the runs of equal speed (a run may merge two segments only if they
+        // drew the same speed, which for nonzero speeds has probability zero).
+        let mut runs = Vec::new();
+        let mut len = 1;
+        for w in speeds.windows(2) {
+            if w[0] == w[1] { len += 1 } else { runs.push((w[0], len)); len = 1 }
+        }
+        let longest = ((min_d + extra) / dt).ceil() as usize + 1;
+        let shortest = (min_d / dt).floor() as usize;
+        for &(v, n) in runs.iter().skip(1) {
+            if v > 0.0 {
+                prop_assert!(n <= longest, "run of {} steps, longest allowed {}", n, longest);
+                prop_assert!(n + 1 >= shortest, "run of {} steps, shortest allowed {}", n, shortest);
+            }
+        }
+    }
+}
+
+#[test]
+fn random_segments_stop_and_reject_bad_settings() {
+    let seg = |min_duration, max_duration, stop_probability| WalkerConfig {
+        speed: SpeedProfile::RandomSegments {
+            max: 0.5,
+            min_duration,
+            max_duration,
+            stop_probability,
+        },
+        ..WalkerConfig::default()
+    };
+    // Always stopping: the walker stands still.
+    let mut w = Walker::new(seg(0.5, 1.0, 1.0)).unwrap();
+    for _ in 0..100 {
+        w.step(0.05).unwrap();
+        assert_eq!(w.state().speed, 0.0);
+    }
+    assert_eq!(w.state().distance, 0.0);
+    assert!(Walker::new(seg(0.0, 1.0, 0.1)).is_err());
+    assert!(Walker::new(seg(2.0, 1.0, 0.1)).is_err());
+    assert!(Walker::new(seg(0.5, f64::NAN, 0.1)).is_err());
+    assert!(Walker::new(seg(0.5, 1.0, 1.5)).is_err());
+    let text = "[speed]\nkind = \"random_segments\"\nmax = 0.5\nmin_duration = 0.5\nmax_duration = 5.0\nstop_probability = 0.2\n";
+    assert_eq!(
+        WalkerConfig::from_toml_str(text).unwrap(),
+        seg(0.5, 5.0, 0.2)
+    );
+    assert!(WalkerConfig::from_toml_str(&format!("{text}typo = 1\n")).is_err());
+}

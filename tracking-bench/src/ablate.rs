@@ -599,6 +599,7 @@ mod tests {
     fn settings_change_only_what_they_name() {
         let base = TrainConfig {
             scenario: "x.toml".into(),
+            extra_scenarios: Vec::new(),
             num_envs: 8,
             threads: 2,
             ppo: ppo_aux::PpoConfig {

@@ -181,17 +181,7 @@ impl TrackingEnv {
         }
         let estimator = SensorEstimator::new(scenario.sensors, 0)?;
         let mut scene = Scene::default();
-        for p in &scenario.props {
-            match *p {
-                Prop::Tree { at, height } => scene.add_tree(at[0], at[1], height),
-                Prop::Box {
-                    at,
-                    half_extents,
-                    color,
-                } => scene.add_box(at[0], at[1], Vec3::from(half_extents), color),
-                Prop::Post { at, height } => scene.add_post(at[0], at[1], height, [210, 210, 210]),
-            }
-        }
+        add_props(&mut scene, &scenario.props);
         let frame = camera.new_frame();
         let info = StepInfo {
             step: 0,
@@ -298,6 +288,12 @@ impl TrackingEnv {
     /// scenario's altitude `start_distance` behind it along its walking direction, facing it.
     pub fn reset(&mut self, seed: u64) -> Result<(Observation<'_>, StepInfo)> {
         self.walker.reset(seed)?;
+        if let Some(r) = &self.scenario.random_props {
+            let drawn = r.sample(&self.scenario.effective_walker(), seed)?;
+            self.scene.primitives.clear();
+            add_props(&mut self.scene, &self.scenario.props);
+            add_props(&mut self.scene, &drawn);
+        }
         self.estimator = SensorEstimator::new(self.scenario.sensors, seed ^ 0x5eed)?;
         let t = self.walker.state();
         let (h, p) = (t.heading, t.position);
@@ -467,5 +463,20 @@ impl TrackingEnv {
     /// The attitude of the vehicle (for diagnostics).
     pub fn attitude(&self) -> UnitQuat {
         self.quad.state().attitude
+    }
+}
+
+/// Adds `props` to `scene`.
+fn add_props(scene: &mut Scene, props: &[Prop]) {
+    for p in props {
+        match *p {
+            Prop::Tree { at, height } => scene.add_tree(at[0], at[1], height),
+            Prop::Box {
+                at,
+                half_extents,
+                color,
+            } => scene.add_box(at[0], at[1], Vec3::from(half_extents), color),
+            Prop::Post { at, height } => scene.add_post(at[0], at[1], height, [210, 210, 210]),
+        }
     }
 }

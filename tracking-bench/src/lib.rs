@@ -19,6 +19,7 @@
 pub mod ablate;
 pub mod baselines;
 pub mod compare;
+pub mod distractors;
 pub mod env;
 pub mod error;
 pub mod eval;

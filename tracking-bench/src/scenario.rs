@@ -7,6 +7,7 @@ use quad_pid::SensorEstimatorConfig;
 use serde::{Deserialize, Serialize};
 use target_walker::{Appearance, Palette, PathSpec, SpeedProfile, WalkerConfig};
 
+use crate::distractors::RandomProps;
 use crate::error::{Error, Result};
 use crate::reward::RewardConfig;
 
@@ -141,6 +142,10 @@ pub struct Scenario {
     /// Static props.
     #[serde(default)]
     pub props: Vec<Prop>,
+    /// Props drawn at random beside the path at every reset, besides the static ones
+    /// (none by default, as in the paper).
+    #[serde(default)]
+    pub random_props: Option<RandomProps>,
     /// Default seed of runs of this scenario.
     #[serde(default)]
     pub seed: u64,
@@ -304,6 +309,9 @@ impl Scenario {
         self.effective_walker()
             .validate()
             .map_err(|e| Error::Config(format!("`walker`: {e}")))?;
+        if let Some(r) = &self.random_props {
+            r.validate()?;
+        }
         Ok(())
     }
 
@@ -320,7 +328,7 @@ impl Scenario {
             };
         }
         if !r.speed
-            && let SpeedProfile::Random { max } = w.speed
+            && let SpeedProfile::Random { max } | SpeedProfile::RandomSegments { max, .. } = w.speed
         {
             w.speed = SpeedProfile::Constant { speed: 0.5 * max };
         }

@@ -23,6 +23,11 @@ pub struct TrainConfig {
     /// The training scenario: a shipped name (`train`) or a TOML file, relative to this
     /// config file's directory ([`Scenario::load`]).
     pub scenario: PathBuf,
+    /// More training scenarios (a deviation for variety: the paper trains on one): actor
+    /// `i` runs entry `i mod (1 + len)` of `[scenario, extra_scenarios...]`. They must share
+    /// the image size and action mode.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub extra_scenarios: Vec<PathBuf>,
     /// Actors N (Table 1: 2).
     #[serde(default = "two")]
     pub num_envs: usize,
@@ -88,6 +93,24 @@ impl TrainConfig {
         let sc = Scenario::load(&self.scenario, self.base_dir.as_deref())?;
         self.check_scenario(&sc)?;
         Ok(sc)
+    }
+
+    /// The actors' environments: `sc` (the loaded `scenario`) and the extra scenarios,
+    /// cyclically.
+    pub fn build_env(&self, sc: &Scenario) -> Result<TrackingVecEnv> {
+        if self.extra_scenarios.is_empty() {
+            return TrackingVecEnv::new(sc, self.num_envs, self.threads);
+        }
+        let mut all = vec![sc.clone()];
+        for spec in &self.extra_scenarios {
+            let extra = Scenario::load(spec, self.base_dir.as_deref())?;
+            self.check_scenario(&extra)?;
+            all.push(extra);
+        }
+        let envs = (0..self.num_envs)
+            .map(|i| TrackingEnv::new(all[i % all.len()].clone()))
+            .collect::<Result<Vec<_>>>()?;
+        TrackingVecEnv::from_envs(envs, self.threads)
     }
 
     /// Checks that `sc` takes the network's action dimension.
@@ -301,7 +324,7 @@ pub(crate) fn train_until<P: Policy>(
     progress: bool,
 ) -> Result<Vec<IterationMetrics>> {
     cfg.check_scenario(sc)?;
-    let mut env = TrackingVecEnv::new(sc, cfg.num_envs, cfg.threads)?;
+    let mut env = cfg.build_env(sc)?;
     let mut trainer = match resume {
         Some(p) => PpoTrainer::resume_with(net, p, &cfg.ppo)?,
         None => PpoTrainer::new(net, cfg.ppo.clone())?,

@@ -297,3 +297,67 @@ fn the_cli_rollout_prints_its_summary_line() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("short.toml"));
     std::fs::remove_dir_all(dir).ok();
 }
+
+/// Random props: drawn per episode from its seed (the scene is rebuilt at every reset,
+/// never accumulated), visible in the camera, and `max_count = 0` changes nothing.
+#[test]
+fn random_props_are_drawn_per_episode_and_deterministic() {
+    use tracking_bench::distractors::RandomProps;
+    let with = |max_count| Scenario {
+        random_props: Some(RandomProps {
+            max_count,
+            ..RandomProps::default()
+        }),
+        ..scenario(20)
+    };
+    let first = |env: &mut TrackingEnv, seed| {
+        let mut o = vec![0u8; 3 * 64 * 64 * 3];
+        env.reset(seed).unwrap().0.write_rgb(&mut o);
+        o
+    };
+    let mut plain = TrackingEnv::new(scenario(20)).unwrap();
+    let mut none = TrackingEnv::new(with(0)).unwrap();
+    let mut props = TrackingEnv::new(with(8)).unwrap();
+    let mut differs = 0;
+    for seed in 0..10 {
+        let p = first(&mut plain, seed);
+        assert_eq!(p, first(&mut none, seed), "seed {seed}");
+        let a = first(&mut props, seed);
+        first(&mut props, seed + 100);
+        assert_eq!(
+            a,
+            first(&mut props, seed),
+            "seed {seed}: the scene is rebuilt"
+        );
+        differs += usize::from(a != p);
+    }
+    assert!(differs >= 5, "props seen in {differs} of 10 first frames");
+    let bad = Scenario {
+        random_props: Some(RandomProps {
+            min_offset: -1.0,
+            ..RandomProps::default()
+        }),
+        ..scenario(20)
+    };
+    assert!(matches!(TrackingEnv::new(bad), Err(Error::Config(_))));
+}
+
+/// The probe scenarios under `scenarios/unseen/` and `train-varied` parse and run.
+#[test]
+fn the_unseen_probe_scenarios_load_and_run() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let mut files: Vec<_> = std::fs::read_dir(format!("{root}/scenarios/unseen"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    files.push(format!("{root}/scenarios/train-varied.toml").into());
+    assert!(files.len() >= 5);
+    for f in files {
+        let mut sc = Scenario::from_path(&f).unwrap();
+        sc.step_limit = 30;
+        let mut oracle = Oracle::new(&sc, OracleGains::default());
+        let mut env = TrackingEnv::new(sc).unwrap();
+        let m = run_episode(&mut env, &mut oracle, 0, 3, None).unwrap();
+        assert_eq!(m.steps, 30, "{}: the oracle holds the person", f.display());
+    }
+}

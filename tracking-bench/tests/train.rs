@@ -94,6 +94,31 @@ fn the_shipped_configs_parse_and_differ_only_where_documented() {
     let mastery = load("mastery.toml");
     assert_eq!(mastery.ppo.dep_channels, ppo_aux::DepChannels::First);
     assert_eq!((mastery.num_envs, mastery.ppo.num_steps), (8, 512));
+    // The generalisation fine-tune: mastery's recipe but for its learning rate and length,
+    // on `train` and `train-varied` alternately.
+    let generalise = load("generalise.toml");
+    assert_eq!(
+        generalise.extra_scenarios,
+        vec![PathBuf::from("../scenarios/train-varied.toml")]
+    );
+    let env = generalise
+        .build_env(&generalise.load_scenario().unwrap())
+        .unwrap();
+    let names: Vec<_> = env.envs().map(|e| e.scenario().name.clone()).collect();
+    assert_eq!(names.len(), 8);
+    assert_eq!(
+        names[..2],
+        ["train".to_string(), "train-varied".to_string()]
+    );
+    assert_eq!(names[6..], names[..2]);
+    let mut same = generalise.clone();
+    same.extra_scenarios.clear();
+    same.ppo.learning_rate = mastery.ppo.learning_rate;
+    same.ppo.total_iterations = mastery.ppo.total_iterations;
+    assert_eq!(format!("{same:?}"), format!("{mastery:?}"));
+    let mut bad = generalise;
+    bad.extra_scenarios = vec!["no-such-scenario".into()];
+    assert!(bad.build_env(&bad.load_scenario().unwrap()).is_err());
     let d = tracking_bench::train::DistillRunConfig::from_path(&PathBuf::from(format!(
         "{root}/configs/distill.toml"
     )))
