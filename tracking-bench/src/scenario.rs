@@ -191,12 +191,20 @@ impl Default for Scenario {
 
 /// The scenarios shipped inside the crate (name, TOML text): they load by name from any
 /// working directory, after `cargo install` too.
-pub const SHIPPED: [(&str, &str); 3] = [
+pub const SHIPPED: [(&str, &str); 5] = [
     ("train", include_str!("../scenarios/train.toml")),
     ("eval-25m", include_str!("../scenarios/eval-25m.toml")),
     (
         "eval-25m-fixed-colours",
         include_str!("../scenarios/eval-25m-fixed-colours.toml"),
+    ),
+    (
+        "train-varied",
+        include_str!("../scenarios/train-varied.toml"),
+    ),
+    (
+        "train-steady",
+        include_str!("../scenarios/train-steady.toml"),
     ),
 ];
 

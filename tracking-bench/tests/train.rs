@@ -99,7 +99,7 @@ fn the_shipped_configs_parse_and_differ_only_where_documented() {
     let generalise = load("generalise.toml");
     assert_eq!(
         generalise.extra_scenarios,
-        vec![PathBuf::from("../scenarios/train-varied.toml")]
+        vec![PathBuf::from("train-varied")]
     );
     let env = generalise
         .build_env(&generalise.load_scenario().unwrap())
@@ -111,6 +111,15 @@ fn the_shipped_configs_parse_and_differ_only_where_documented() {
         ["train".to_string(), "train-varied".to_string()]
     );
     assert_eq!(names[6..], names[..2]);
+    let steady = load("generalise-steady.toml");
+    assert_eq!(
+        steady.extra_scenarios,
+        vec![PathBuf::from("train-varied"), PathBuf::from("train-steady")]
+    );
+    let mut same = steady.clone();
+    same.extra_scenarios.truncate(1);
+    same.ppo.total_iterations = generalise.ppo.total_iterations;
+    assert_eq!(format!("{same:?}"), format!("{generalise:?}"));
     let mut same = generalise.clone();
     same.extra_scenarios.clear();
     same.ppo.learning_rate = mastery.ppo.learning_rate;
@@ -261,8 +270,21 @@ fn the_shipped_models_match_their_configs_and_name_their_seeds() {
     assert_eq!(arch, learned.network);
     assert_eq!(
         std::fs::read(format!("{root}/models/learned.toml")).unwrap(),
+        std::fs::read(format!("{root}/tracking-bench/configs/generalise.toml")).unwrap(),
+        "models/learned.toml is configs/generalise.toml byte for byte"
+    );
+    // `learned` was fine-tuned from `learned-mastery` (`mastery.toml` from a fresh network).
+    let mastery = TrainConfig::from_path(&PathBuf::from(format!(
+        "{root}/models/learned-mastery.toml"
+    )))
+    .unwrap();
+    let m = side("learned-mastery");
+    let mc: ppo_aux::PpoConfig =
+        serde_json::from_value(m["extra"]["trainer"]["config"].clone()).unwrap();
+    assert_eq!(mc, mastery.ppo);
+    assert_eq!(
+        std::fs::read(format!("{root}/models/learned-mastery.toml")).unwrap(),
         std::fs::read(format!("{root}/tracking-bench/configs/mastery.toml")).unwrap(),
-        "models/learned.toml is configs/mastery.toml byte for byte"
     );
     // `distilled` is the distillation fine-tuned with PPO (`finetune.toml`), from
     // `distilled-dagger` (DAgger alone, `distill.toml`).
@@ -284,7 +306,7 @@ fn the_shipped_models_match_their_configs_and_name_their_seeds() {
     let dc: ppo_aux::DistillConfig =
         serde_json::from_value(g["extra"]["distill"]["config"].clone()).unwrap();
     assert_eq!(dc, dagger.distill);
-    for s in [&s, &d, &g] {
+    for s in [&s, &m, &d, &g] {
         let ev = &s["extra"]["evaluation"];
         for key in ["train/validation", "train/test", "eval-25m/test"] {
             assert!(ev[key]["seeds"].is_string(), "{key} missing in a sidecar");
