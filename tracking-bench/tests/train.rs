@@ -270,10 +270,25 @@ fn the_shipped_models_match_their_configs_and_name_their_seeds() {
     assert_eq!(arch, learned.network);
     assert_eq!(
         std::fs::read(format!("{root}/models/learned.toml")).unwrap(),
-        std::fs::read(format!("{root}/tracking-bench/configs/generalise.toml")).unwrap(),
-        "models/learned.toml is configs/generalise.toml byte for byte"
+        std::fs::read(format!(
+            "{root}/tracking-bench/configs/generalise-steady.toml"
+        ))
+        .unwrap(),
+        "models/learned.toml is configs/generalise-steady.toml byte for byte"
     );
-    // `learned` was fine-tuned from `learned-mastery` (`mastery.toml` from a fresh network).
+    // ... fine-tuned from `learned-varied` (`generalise.toml`), itself from `learned-mastery`.
+    let varied =
+        TrainConfig::from_path(&PathBuf::from(format!("{root}/models/learned-varied.toml")))
+            .unwrap();
+    let v = side("learned-varied");
+    let vc: ppo_aux::PpoConfig =
+        serde_json::from_value(v["extra"]["trainer"]["config"].clone()).unwrap();
+    assert_eq!(vc, varied.ppo);
+    assert_eq!(
+        std::fs::read(format!("{root}/models/learned-varied.toml")).unwrap(),
+        std::fs::read(format!("{root}/tracking-bench/configs/generalise.toml")).unwrap(),
+    );
+    // `learned-mastery`: `mastery.toml` from a fresh network.
     let mastery = TrainConfig::from_path(&PathBuf::from(format!(
         "{root}/models/learned-mastery.toml"
     )))
@@ -306,7 +321,7 @@ fn the_shipped_models_match_their_configs_and_name_their_seeds() {
     let dc: ppo_aux::DistillConfig =
         serde_json::from_value(g["extra"]["distill"]["config"].clone()).unwrap();
     assert_eq!(dc, dagger.distill);
-    for s in [&s, &m, &d, &g] {
+    for s in [&s, &v, &m, &d, &g] {
         let ev = &s["extra"]["evaluation"];
         for key in ["train/validation", "train/test", "eval-25m/test"] {
             assert!(ev[key]["seeds"].is_string(), "{key} missing in a sidecar");
