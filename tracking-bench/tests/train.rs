@@ -116,7 +116,7 @@ fn the_shipped_configs_parse_and_differ_only_where_documented() {
         steady.extra_scenarios,
         vec![PathBuf::from("train-varied"), PathBuf::from("train-steady")]
     );
-    let mut same = steady.clone();
+    let mut same = steady;
     same.extra_scenarios.truncate(1);
     same.ppo.total_iterations = generalise.ppo.total_iterations;
     assert_eq!(format!("{same:?}"), format!("{generalise:?}"));
