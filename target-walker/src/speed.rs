@@ -135,7 +135,8 @@ impl SpeedProfile {
     }
 
     /// The speed for the step that starts at time `t` (s); `state` is the profile's state
-    /// from the previous step (`SpeedState::default()` at the start of an episode).
+    /// from the previous step (`SpeedState::default()` at the start of an episode). Check
+    /// the profile with [`SpeedProfile::validate`] first ([`crate::Walker`] does).
     #[inline]
     pub fn speed(&self, t: f64, state: &mut SpeedState, rng: &mut impl Rng) -> f64 {
         match self {
@@ -148,7 +149,13 @@ impl SpeedProfile {
             } => {
                 while t >= state.segment_end {
                     let d = min_duration + (max_duration - min_duration) * rng.random::<f64>();
-                    state.segment_end += d;
+                    // An unvalidated profile (no positive duration) holds its segment
+                    // rather than loop for ever.
+                    state.segment_end = if d > 0.0 {
+                        state.segment_end + d
+                    } else {
+                        f64::INFINITY
+                    };
                     state.segment_speed = if rng.random::<f64>() < *stop_probability {
                         0.0
                     } else {

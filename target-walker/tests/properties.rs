@@ -343,3 +343,21 @@ fn random_segments_stop_and_reject_bad_settings() {
     );
     assert!(WalkerConfig::from_toml_str(&format!("{text}typo = 1\n")).is_err());
 }
+
+/// An unvalidated segment profile with no positive duration holds its speed instead of
+/// looping for ever.
+#[test]
+fn an_unvalidated_zero_duration_segment_profile_does_not_hang() {
+    use rand::SeedableRng;
+    let p = SpeedProfile::RandomSegments {
+        max: 0.5,
+        min_duration: 0.0,
+        max_duration: 0.0,
+        stop_probability: 0.0,
+    };
+    assert!(p.validate().is_err());
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+    let mut state = SpeedState::default();
+    let first = p.speed(0.0, &mut state, &mut rng);
+    assert_eq!(p.speed(1.0, &mut state, &mut rng), first);
+}

@@ -259,60 +259,32 @@ fn the_shipped_models_match_their_configs_and_name_their_seeds() {
         )
         .unwrap()
     };
-    let learned =
-        TrainConfig::from_path(&PathBuf::from(format!("{root}/models/learned.toml"))).unwrap();
-    let s = side("learned");
-    let ppo: ppo_aux::PpoConfig =
-        serde_json::from_value(s["extra"]["trainer"]["config"].clone()).unwrap();
-    assert_eq!(ppo, learned.ppo);
-    let arch: rl_policy::TrackerNetConfig =
-        serde_json::from_value(s["architecture"].clone()).unwrap();
-    assert_eq!(arch, learned.network);
-    assert_eq!(
-        std::fs::read(format!("{root}/models/learned.toml")).unwrap(),
-        std::fs::read(format!(
-            "{root}/tracking-bench/configs/generalise-steady.toml"
-        ))
-        .unwrap(),
-        "models/learned.toml is configs/generalise-steady.toml byte for byte"
-    );
-    // ... fine-tuned from `learned-varied` (`generalise.toml`), itself from `learned-mastery`.
-    let varied =
-        TrainConfig::from_path(&PathBuf::from(format!("{root}/models/learned-varied.toml")))
-            .unwrap();
-    let v = side("learned-varied");
-    let vc: ppo_aux::PpoConfig =
-        serde_json::from_value(v["extra"]["trainer"]["config"].clone()).unwrap();
-    assert_eq!(vc, varied.ppo);
-    assert_eq!(
-        std::fs::read(format!("{root}/models/learned-varied.toml")).unwrap(),
-        std::fs::read(format!("{root}/tracking-bench/configs/generalise.toml")).unwrap(),
-    );
-    // `learned-mastery`: `mastery.toml` from a fresh network.
-    let mastery = TrainConfig::from_path(&PathBuf::from(format!(
-        "{root}/models/learned-mastery.toml"
-    )))
-    .unwrap();
-    let m = side("learned-mastery");
-    let mc: ppo_aux::PpoConfig =
-        serde_json::from_value(m["extra"]["trainer"]["config"].clone()).unwrap();
-    assert_eq!(mc, mastery.ppo);
-    assert_eq!(
-        std::fs::read(format!("{root}/models/learned-mastery.toml")).unwrap(),
-        std::fs::read(format!("{root}/tracking-bench/configs/mastery.toml")).unwrap(),
-    );
-    // `distilled` is the distillation fine-tuned with PPO (`finetune.toml`), from
-    // `distilled-dagger` (DAgger alone, `distill.toml`).
-    let finetune =
-        TrainConfig::from_path(&PathBuf::from(format!("{root}/models/distilled.toml"))).unwrap();
-    let d = side("distilled");
-    let fc: ppo_aux::PpoConfig =
-        serde_json::from_value(d["extra"]["trainer"]["config"].clone()).unwrap();
-    assert_eq!(fc, finetune.ppo);
-    assert_eq!(
-        std::fs::read(format!("{root}/models/distilled.toml")).unwrap(),
-        std::fs::read(format!("{root}/tracking-bench/configs/finetune.toml")).unwrap(),
-    );
+    // Each PPO-trained model and the config it was trained with: `learned` was fine-tuned
+    // from `learned-varied`, itself from `learned-mastery` (a fresh network); `distilled` is
+    // the distillation (`distilled-dagger`) fine-tuned with PPO.
+    let mut sides = Vec::new();
+    for (model, config) in [
+        ("learned", "generalise-steady"),
+        ("learned-varied", "generalise"),
+        ("learned-mastery", "mastery"),
+        ("distilled", "finetune"),
+    ] {
+        let toml = format!("{root}/models/{model}.toml");
+        let cfg = TrainConfig::from_path(&PathBuf::from(&toml)).unwrap();
+        let s = side(model);
+        let ppo: ppo_aux::PpoConfig =
+            serde_json::from_value(s["extra"]["trainer"]["config"].clone()).unwrap();
+        assert_eq!(ppo, cfg.ppo, "{model}");
+        let arch: rl_policy::TrackerNetConfig =
+            serde_json::from_value(s["architecture"].clone()).unwrap();
+        assert_eq!(arch, cfg.network, "{model}");
+        assert_eq!(
+            std::fs::read(&toml).unwrap(),
+            std::fs::read(format!("{root}/tracking-bench/configs/{config}.toml")).unwrap(),
+            "models/{model}.toml is configs/{config}.toml byte for byte"
+        );
+        sides.push(s);
+    }
     let dagger = tracking_bench::train::DistillRunConfig::from_path(&PathBuf::from(format!(
         "{root}/models/distilled-dagger.toml"
     )))
@@ -321,7 +293,8 @@ fn the_shipped_models_match_their_configs_and_name_their_seeds() {
     let dc: ppo_aux::DistillConfig =
         serde_json::from_value(g["extra"]["distill"]["config"].clone()).unwrap();
     assert_eq!(dc, dagger.distill);
-    for s in [&s, &v, &m, &d, &g] {
+    sides.push(g);
+    for s in &sides {
         let ev = &s["extra"]["evaluation"];
         for key in ["train/validation", "train/test", "eval-25m/test"] {
             assert!(ev[key]["seeds"].is_string(), "{key} missing in a sidecar");
