@@ -398,9 +398,11 @@ mod avx2 {
         [lane(0), lane(1)]
     }
 
+    /// One block of `MR` output rows on one segment; `FULL`: the segment is 16 long, so
+    /// both halves load without masks.
     #[target_feature(enable = "avx2,fma")]
     #[allow(clippy::too_many_arguments)]
-    unsafe fn fwd_block<const MR: usize>(
+    unsafe fn fwd_block<const MR: usize, const FULL: bool>(
         out: *mut f32,
         ldo: usize,
         w: *const f32,
@@ -408,16 +410,22 @@ mod avx2 {
         src: *const f32,
         offs: &[usize],
         sg: Seg,
-        bias: [f32; 4],
+        bias: [f32; 6],
         accumulate: bool,
     ) {
         let mk = masks(sg.len);
         let mut acc: [[__m256; 2]; MR] = std::array::from_fn(|i| [_mm256_set1_ps(bias[i]); 2]);
         for (r, &off) in offs.iter().enumerate() {
-            // SAFETY (this function): masked-off lanes are not touched; the caller bounds
-            // the segment of every tap within `src`, and rows `i < MR` within `w`, `out`.
+            // SAFETY (this function): masked-off lanes are not touched (a full segment has
+            // none); the caller bounds the segment of every tap within `src`, and rows
+            // `i < MR` within `w`, `out`.
             let b: [__m256; 2] = std::array::from_fn(|h| unsafe {
-                _mm256_maskload_ps(src.add(off + sg.src + 8 * h), mk[h])
+                let p = src.add(off + sg.src + 8 * h);
+                if FULL {
+                    _mm256_loadu_ps(p)
+                } else {
+                    _mm256_maskload_ps(p, mk[h])
+                }
             });
             for i in 0..MR {
                 let a = _mm256_set1_ps(unsafe { *w.add(i * ldw + r) });
@@ -429,16 +437,27 @@ mod avx2 {
         for i in 0..MR {
             for h in 0..2 {
                 let p = unsafe { out.add(i * ldo + sg.at + 8 * h) };
-                let x = if accumulate {
-                    _mm256_add_ps(unsafe { _mm256_maskload_ps(p, mk[h]) }, acc[i][h])
+                if FULL {
+                    let x = if accumulate {
+                        _mm256_add_ps(unsafe { _mm256_loadu_ps(p) }, acc[i][h])
+                    } else {
+                        acc[i][h]
+                    };
+                    unsafe { _mm256_storeu_ps(p, x) };
                 } else {
-                    acc[i][h]
-                };
-                unsafe { _mm256_maskstore_ps(p, mk[h], x) };
+                    let x = if accumulate {
+                        _mm256_add_ps(unsafe { _mm256_maskload_ps(p, mk[h]) }, acc[i][h])
+                    } else {
+                        acc[i][h]
+                    };
+                    unsafe { _mm256_maskstore_ps(p, mk[h], x) };
+                }
             }
         }
     }
 
+    /// Blocks of up to 6 rows (12 accumulators: enough independent FMA chains to cover
+    /// the FMA latency on two ports).
     #[target_feature(enable = "avx2,fma")]
     #[allow(clippy::too_many_arguments)]
     pub(super) unsafe fn fwd(
@@ -453,10 +472,17 @@ mod avx2 {
         bias: Option<&[f32]>,
         accumulate: bool,
     ) {
+        // Full segments take blocks of 6 rows; partial ones (masked loads, e.g. Conv4b's
+        // 12-wide rows) measured faster in blocks of 4.
+        let rows = if segs.iter().all(|s| s.len == 16) {
+            6
+        } else {
+            4
+        };
         let mut i = 0;
         while i < m {
-            let mr = (m - i).min(4);
-            let bias: [f32; 4] = std::array::from_fn(|r| {
+            let mr = (m - i).min(rows);
+            let bias: [f32; 6] = std::array::from_fn(|r| {
                 if r < mr {
                     bias.map_or(0.0, |b| b[i + r])
                 } else {
@@ -469,11 +495,26 @@ mod avx2 {
                     let o = out.as_mut_ptr().add(i * ldo);
                     let wp = w.as_ptr().add(i * ldw);
                     let s = src.as_ptr();
+                    macro_rules! go {
+                        ($mr:literal) => {
+                            if sg.len == 16 {
+                                fwd_block::<$mr, true>(
+                                    o, ldo, wp, ldw, s, offs, sg, bias, accumulate,
+                                )
+                            } else {
+                                fwd_block::<$mr, false>(
+                                    o, ldo, wp, ldw, s, offs, sg, bias, accumulate,
+                                )
+                            }
+                        };
+                    }
                     match mr {
-                        4 => fwd_block::<4>(o, ldo, wp, ldw, s, offs, sg, bias, accumulate),
-                        3 => fwd_block::<3>(o, ldo, wp, ldw, s, offs, sg, bias, accumulate),
-                        2 => fwd_block::<2>(o, ldo, wp, ldw, s, offs, sg, bias, accumulate),
-                        _ => fwd_block::<1>(o, ldo, wp, ldw, s, offs, sg, bias, accumulate),
+                        6 => go!(6),
+                        5 => go!(5),
+                        4 => go!(4),
+                        3 => go!(3),
+                        2 => go!(2),
+                        _ => go!(1),
                     }
                 }
             }
@@ -602,54 +643,71 @@ mod tests {
             (4, 9, 2, 64),
             (16, 33, 12, 12),
             (3, 2, 5, 17),
+            // Full 16-wide segments in blocks of 6 rows, and 5-, 1-row tails.
+            (11, 9, 2, 64),
+            (7, 4, 3, 32),
         ] {
-            let src_rs = cols + 3;
-            let src: Vec<f32> = (0..kk * 3 + rows * src_rs + 5)
-                .map(|i| ((i * 7 % 13) as f32 - 6.0) * 0.1)
-                .collect();
-            let offs: Vec<usize> = (0..kk).map(|r| r * 3 + r % 2).collect();
-            let reg = Region::new(rows, cols, cols, src_rs);
-            let n = rows * cols;
-            let w: Vec<f32> = (0..m * kk)
-                .map(|i| ((i * 5 % 11) as f32 - 5.0) * 0.1)
-                .collect();
-            let mut out = vec![1f32; m * n];
-            let bias: Vec<f32> = (0..m).map(|i| 0.25 * i as f32).collect();
-            fwd(&mut out, n, &w, kk, m, &src, &offs, &reg, Some(&bias), true);
-            let at = |y: usize, x: usize| y * src_rs + x;
-            for i in 0..m {
-                for y in 0..rows {
-                    for x in 0..cols {
-                        let want: f32 = 1.0
-                            + 0.25 * i as f32
-                            + (0..kk)
-                                .map(|r| w[i * kk + r] * src[offs[r] + at(y, x)])
-                                .sum::<f32>();
-                        assert!(
-                            (out[i * n + y * cols + x] - want).abs() < 1e-4,
-                            "fwd {m} {kk} {rows}x{cols}"
-                        );
-                    }
-                }
-            }
-            let a: Vec<f32> = (0..m * n)
-                .map(|i| ((i * 3 % 7) as f32 - 3.0) * 0.2)
-                .collect();
-            let mut d = vec![0.5f32; m * kk];
-            dot(&mut d, kk, &a, n, m, &src, &offs, &reg, 2.0, true);
-            for i in 0..m {
-                for r in 0..kk {
-                    let mut want = 0f32;
+            for accumulate in [true, false] {
+                let src_rs = cols + 3;
+                let src: Vec<f32> = (0..kk * 3 + rows * src_rs + 5)
+                    .map(|i| ((i * 7 % 13) as f32 - 6.0) * 0.1)
+                    .collect();
+                let offs: Vec<usize> = (0..kk).map(|r| r * 3 + r % 2).collect();
+                let reg = Region::new(rows, cols, cols, src_rs);
+                let n = rows * cols;
+                let w: Vec<f32> = (0..m * kk)
+                    .map(|i| ((i * 5 % 11) as f32 - 5.0) * 0.1)
+                    .collect();
+                let mut out = vec![1f32; m * n];
+                let bias: Vec<f32> = (0..m).map(|i| 0.25 * i as f32).collect();
+                fwd(
+                    &mut out,
+                    n,
+                    &w,
+                    kk,
+                    m,
+                    &src,
+                    &offs,
+                    &reg,
+                    Some(&bias),
+                    accumulate,
+                );
+                let base = if accumulate { 1.0 } else { 0.0 };
+                let at = |y: usize, x: usize| y * src_rs + x;
+                for i in 0..m {
                     for y in 0..rows {
                         for x in 0..cols {
-                            want += a[i * n + y * cols + x] * src[offs[r] + at(y, x)];
+                            let want: f32 = base
+                                + 0.25 * i as f32
+                                + (0..kk)
+                                    .map(|r| w[i * kk + r] * src[offs[r] + at(y, x)])
+                                    .sum::<f32>();
+                            assert!(
+                                (out[i * n + y * cols + x] - want).abs() < 1e-4,
+                                "fwd {m} {kk} {rows}x{cols}"
+                            );
                         }
                     }
-                    let want = 0.5 + 2.0 * want;
-                    assert!(
-                        (d[i * kk + r] - want).abs() < 1e-3,
-                        "dot {m} {kk} {rows}x{cols}"
-                    );
+                }
+                let a: Vec<f32> = (0..m * n)
+                    .map(|i| ((i * 3 % 7) as f32 - 3.0) * 0.2)
+                    .collect();
+                let mut d = vec![0.5f32; m * kk];
+                dot(&mut d, kk, &a, n, m, &src, &offs, &reg, 2.0, accumulate);
+                for i in 0..m {
+                    for r in 0..kk {
+                        let mut want = 0f32;
+                        for y in 0..rows {
+                            for x in 0..cols {
+                                want += a[i * n + y * cols + x] * src[offs[r] + at(y, x)];
+                            }
+                        }
+                        let want = 0.5 * base + 2.0 * want;
+                        assert!(
+                            (d[i * kk + r] - want).abs() < 1e-3,
+                            "dot {m} {kk} {rows}x{cols}"
+                        );
+                    }
                 }
             }
         }
