@@ -146,7 +146,7 @@ impl Engine {
     pub(super) fn tparams<'a>(&self, flat: &'a [f32]) -> TParams<'a> {
         let g = |n: &str| &flat[self.layout.r(n)];
         TParams {
-            w4a: g("conv4a.weight"),
+            w4a_eff: temporal::fold_conv4a(&self.d, g("conv4a.weight")),
             b4a: g("conv4a.bias"),
             w4b: g("conv4b.weight"),
             b4b: g("conv4b.bias"),

@@ -1,5 +1,5 @@
 //! The temporal features encoder and the heads, fused per sample: the difference stack
-//! (Concat of Table A1), Conv4a + ReLU, Conv4b + Tanh (the map W), Fc1 + ReLU, the actor
+//! (Concat of Table A1) folded into Conv4a's weights, Conv4a + ReLU, Conv4b + Tanh (the map W), Fc1 + ReLU, the actor
 //! FC2a-c and the critic FC3a-b, forward and backward.
 
 // Kernels index several parallel arrays with one counter.
@@ -22,7 +22,8 @@ dispatch! {
 
 /// The temporal encoder's and heads' weights: views into the flat parameter vector.
 pub(crate) struct TParams<'a> {
-    pub w4a: &'a [f32],
+    /// Conv4a's weights folded over the difference stack (see [`fold_conv4a`]).
+    pub w4a_eff: Vec<f32>,
     pub b4a: &'a [f32],
     pub w4b: &'a [f32],
     pub b4b: &'a [f32],
@@ -114,6 +115,8 @@ pub(crate) struct TemporalScratch {
     da4: Vec<f32>,
     dt: Vec<f32>,
     phase: Vec<f32>,
+    /// The gradient of the folded Conv4a weights, summed over a chunk's samples.
+    dw4a_eff: Vec<f32>,
     /// Conv4b's output on the full-width grid (`wc x nw * n4a`), and Conv4a's output
     /// padded by `k` values so that every full-width row of the im2col is in bounds.
     wfull: Vec<f32>,
@@ -143,6 +146,7 @@ impl TemporalScratch {
             da4: vec![0.0; d.tc * na],
             dt: vec![0.0; d.cc * d.hw],
             phase: vec![0.0; d.cc * d.side * d.stride * d.side.div_ceil(d.stride)],
+            dw4a_eff: vec![0.0; d.tc * d.f * k2],
             wfull: vec![0.0; d.wc * d.nw * d.n4a],
             pad: vec![0.0; d.tc * na + d.k],
             offs4b: (0..d.tc * k2)
@@ -319,22 +323,62 @@ impl<'a> ZSrc<'a> {
     }
 }
 
-#[inline(always)]
-fn stack(d: &Dims, src: ZSrc<'_>, s: usize, t: &mut [f32]) {
-    let hw = d.hw;
-    let z = |k: usize| src.get(d, s, k);
-    let mut ch = 0;
-    for i in (0..d.f).rev() {
-        let zi = z(i);
-        t[ch * hw..(ch + 1) * hw].copy_from_slice(zi);
-        ch += 1;
-        if i > 0 {
-            let zp = z(i - 1);
-            for ((o, &a), &b) in t[ch * hw..(ch + 1) * hw].iter_mut().zip(zi).zip(zp) {
-                *o = a - b;
+/// The stacked channel (Concat of Table A1: for frames `f-1` down to `0`, the frame, then
+/// its difference from the one before) and frame `j`'s coefficient in it: `+1`, `-1` or 0.
+fn stack_coef(f: usize, ch: usize, j: usize) -> f32 {
+    let i = f - 1 - ch / 2;
+    match (ch % 2, j) {
+        (0, j) if j == i => 1.0,
+        (1, j) if j == i => 1.0,
+        (1, j) if j + 1 == i => -1.0,
+        _ => 0.0,
+    }
+}
+
+/// Conv4a is linear in its input channels, so Conv4a of the difference stack is a
+/// convolution of the `f` frames themselves with folded weights `W'_j = sum_ch coef(ch, j)
+/// W_ch` (`tc x f x k x k`): `f` input channels instead of `2f - 1`, and the stack is never
+/// formed.
+pub(crate) fn fold_conv4a(d: &Dims, w4a: &[f32]) -> Vec<f32> {
+    let k2 = d.k * d.k;
+    let mut out = vec![0f32; d.tc * d.f * k2];
+    for o in 0..d.tc {
+        for ch in 0..d.cc {
+            let w = &w4a[(o * d.cc + ch) * k2..][..k2];
+            for j in 0..d.f {
+                let a = stack_coef(d.f, ch, j);
+                if a != 0.0 {
+                    let dst = &mut out[(o * d.f + j) * k2..][..k2];
+                    dst.iter_mut().zip(w).for_each(|(x, &v)| *x += a * v);
+                }
             }
-            ch += 1;
         }
+    }
+    out
+}
+
+/// The adjoint of [`fold_conv4a`]: adds the gradient of the folded weights onto Conv4a's.
+fn unfold_conv4a_grad(d: &Dims, dw_eff: &[f32], dw4a: &mut [f32]) {
+    let k2 = d.k * d.k;
+    for o in 0..d.tc {
+        for ch in 0..d.cc {
+            let dst = &mut dw4a[(o * d.cc + ch) * k2..][..k2];
+            for j in 0..d.f {
+                let a = stack_coef(d.f, ch, j);
+                if a != 0.0 {
+                    let g = &dw_eff[(o * d.f + j) * k2..][..k2];
+                    dst.iter_mut().zip(g).for_each(|(x, &v)| *x += a * v);
+                }
+            }
+        }
+    }
+}
+
+/// Sample `s`'s frames, in order, as `f` channels of `t`.
+#[inline(always)]
+fn frames_of(d: &Dims, src: ZSrc<'_>, s: usize, t: &mut [f32]) {
+    for j in 0..d.f {
+        t[j * d.hw..(j + 1) * d.hw].copy_from_slice(src.get(d, s, j));
     }
 }
 
@@ -381,10 +425,10 @@ fn forward_imp(
     let na = d.n4a * d.n4a;
     let k2 = d.k * d.k;
     for i in 0..count {
-        stack(d, z, s0 + i, &mut sc.t);
+        frames_of(d, z, s0 + i, &mut sc.t);
         im2col(
             &sc.t,
-            d.cc,
+            d.f,
             d.side,
             d.k,
             d.stride,
@@ -396,8 +440,8 @@ fn forward_imp(
         matmul(
             a4,
             na,
-            Mat::new(p.w4a, d.tc, d.cc * k2),
-            Mat::new(&sc.col4a, d.cc * k2, na),
+            Mat::new(&p.w4a_eff, d.tc, d.f * k2),
+            Mat::new(&sc.col4a[..d.f * k2 * na], d.f * k2, na),
             1.0,
             false,
         );
@@ -686,10 +730,10 @@ fn backward_imp(
         col2im_wide(dcol, d.tc, d.n4a, d.k, d.nw, &mut sc.pad, &mut sc.da4);
         // Conv4a + ReLU.
         relu_mask(&mut sc.da4, a4);
-        stack(d, z, s0 + i, &mut sc.t);
+        frames_of(d, z, s0 + i, &mut sc.t);
         im2col(
             &sc.t,
-            d.cc,
+            d.f,
             d.side,
             d.k,
             d.stride,
@@ -698,28 +742,28 @@ fn backward_imp(
             &mut sc.phase,
         );
         matmul(
-            &mut grad[o.w4a..o.w4a + d.tc * d.cc * k2],
-            d.cc * k2,
+            &mut sc.dw4a_eff,
+            d.f * k2,
             Mat::new(&sc.da4, d.tc, na),
-            Mat::new(&sc.col4a, d.cc * k2, na).t(),
+            Mat::new(&sc.col4a[..d.f * k2 * na], d.f * k2, na).t(),
             1.0,
-            true,
+            i > 0,
         );
         for c in 0..d.tc {
             grad[o.b4a + c] += super::spatial::lane_sum(&sc.da4[c * na..(c + 1) * na]);
         }
-        let dcol = &mut sc.dcol[..d.cc * k2 * na];
+        let dcol = &mut sc.dcol[..d.f * k2 * na];
         matmul(
             dcol,
             na,
-            Mat::new(p.w4a, d.tc, d.cc * k2).t(),
+            Mat::new(&p.w4a_eff, d.tc, d.f * k2).t(),
             Mat::new(&sc.da4, d.tc, na),
             1.0,
             false,
         );
         col2im(
             dcol,
-            d.cc,
+            d.f,
             d.side,
             d.k,
             d.stride,
@@ -727,26 +771,14 @@ fn backward_imp(
             &mut sc.dt,
             &mut sc.phase,
         );
-        // The difference stack: back to each frame's Z, plus Z's own gradient.
+        // Each frame's Z: Conv4a's gradient through the folded weights plus Z's own.
         let hw = d.hw;
         let dzs = &mut dz[i * d.f * hw..(i + 1) * d.f * hw];
-        dzs.copy_from_slice(&up.z[i * d.f * hw..(i + 1) * d.f * hw]);
-        let mut ch = 0;
-        for k in (0..d.f).rev() {
-            for (o, &g) in dzs[k * hw..(k + 1) * hw].iter_mut().zip(&sc.dt[ch * hw..]) {
-                *o += g;
-            }
-            ch += 1;
-            if k > 0 {
-                let src = &sc.dt[ch * hw..(ch + 1) * hw];
-                for (o, &g) in dzs[k * hw..(k + 1) * hw].iter_mut().zip(src) {
-                    *o += g;
-                }
-                for (o, &g) in dzs[(k - 1) * hw..k * hw].iter_mut().zip(src) {
-                    *o -= g;
-                }
-                ch += 1;
-            }
+        for ((x, &u), &g) in dzs.iter_mut().zip(&up.z[i * d.f * hw..]).zip(&sc.dt) {
+            *x = u + g;
         }
+    }
+    if n > 0 {
+        unfold_conv4a_grad(d, &sc.dw4a_eff, &mut grad[o.w4a..o.w4a + d.tc * d.cc * k2]);
     }
 }
