@@ -5,8 +5,9 @@
 //! `cargo run --release -p rl-policy --example bench_fast -- [--train-batch 640]
 //! [--chunk-len 32] [--envs 16] [--reps 5] [--torch-json FILE]...`
 //!
-//! - batch-1 inference: one 3-frame observation, one thread, nothing cached (every frame
-//!   encoded), and again with the rollout cache (one new frame per call);
+//! - batch-1 inference: one 3-frame observation, nothing cached (every frame encoded), and
+//!   again with the rollout cache (one new frame per call), on rayon's pool (as many
+//!   threads as the PyTorch bench's `--threads`: the ratio's figure) and on one core;
 //! - rollout inference: `--envs` streams stepped together, one new frame each per step,
 //!   on rayon's pool (all cores), with and without the cache;
 //! - the training step: forward + backward + Adam on the stand-in loss of the PyTorch
@@ -113,7 +114,7 @@ fn main() -> Result<()> {
     );
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
 
-    // Batch-1 inference on one core.
+    // A one-thread pool, for the one-core figures.
     let one = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
         .build()
@@ -122,7 +123,8 @@ fn main() -> Result<()> {
             expected: "one thread".into(),
             got: e.to_string(),
         })?;
-    let (infer_b1_ms, infer_b1_cached_ms) = one.install(|| -> Result<(f64, f64)> {
+    // Batch-1 inference on rayon's pool (the threads PyTorch is given), then on one core.
+    let b1 = || -> Result<(f64, f64)> {
         net.set_options(FastOptions {
             share_frames: true,
             cache_frames: false,
@@ -151,9 +153,12 @@ fn main() -> Result<()> {
             t2.push(t.elapsed().as_secs_f64() / xs.len() as f64);
         }
         Ok((1e3 * median(t1), 1e3 * median(t2)))
-    })?;
+    };
+    let (infer_b1_ms, infer_b1_cached_ms) = b1()?;
+    let (infer_b1_1core_ms, infer_b1_1core_cached_ms) = one.install(b1)?;
     println!(
-        "infer_b1_ms={infer_b1_ms:.3} (one core, all 3 frames encoded) infer_b1_cached_ms={infer_b1_cached_ms:.3} (one new frame per call)"
+        "infer_b1_ms={infer_b1_ms:.3} infer_b1_cached_ms={infer_b1_cached_ms:.3} ({} threads) infer_b1_1core_ms={infer_b1_1core_ms:.3} infer_b1_1core_cached_ms={infer_b1_1core_cached_ms:.3} (all 3 frames encoded; cached: one new frame per call)",
+        rayon::current_num_threads()
     );
 
     // Rollout inference: envs streams, stochastic actions.
@@ -244,10 +249,11 @@ fn main() -> Result<()> {
                 compiled = Some((train_plain / tt, tb / infer_b1_ms, rollout_cached / t64));
             }
             println!(
-                "{label}: train {tt:.1} samples/s (ours/theirs {:.2}x shared, {:.2}x unshared), infer_b1 {tb:.3} ms (theirs/ours {:.2}x), b64 {t64:.0} obs/s (our rollout {:.2}x)",
+                "{label}: train {tt:.1} samples/s (ours/theirs {:.2}x shared, {:.2}x unshared), infer_b1 {tb:.3} ms (theirs/ours {:.2}x, {:.2}x against our one core), b64 {t64:.0} obs/s (our rollout {:.2}x)",
                 train_shared / tt,
                 train_plain / tt,
                 tb / infer_b1_ms,
+                tb / infer_b1_1core_ms,
                 rollout_cached / t64
             );
         } else {
