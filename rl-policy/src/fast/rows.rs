@@ -553,12 +553,21 @@ mod avx2 {
                 if sg.len <= 8 * h {
                     break;
                 }
-                // SAFETY: masked lanes only; rows and offsets bounded by the caller.
-                let av: [__m256; MR] = std::array::from_fn(|i| unsafe {
-                    _mm256_maskload_ps(a.add(i * lda + sg.at + 8 * h), mk[h])
-                });
+                // A full half loads without its mask (a masked load costs more).
+                let full = sg.len >= 8 * (h + 1);
+                // SAFETY: masked lanes only (a full half has none masked); rows and offsets
+                // bounded by the caller.
+                let ld = |p: *const f32| unsafe {
+                    if full {
+                        _mm256_loadu_ps(p)
+                    } else {
+                        _mm256_maskload_ps(p, mk[h])
+                    }
+                };
+                let av: [__m256; MR] =
+                    std::array::from_fn(|i| unsafe { ld(a.add(i * lda + sg.at + 8 * h)) });
                 for s in 0..NB {
-                    let b = unsafe { _mm256_maskload_ps(src.add(offs[s] + sg.src + 8 * h), mk[h]) };
+                    let b = unsafe { ld(src.add(offs[s] + sg.src + 8 * h)) };
                     for i in 0..MR {
                         acc[i][s] = _mm256_fmadd_ps(av[i], b, acc[i][s]);
                     }
