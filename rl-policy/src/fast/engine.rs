@@ -41,6 +41,17 @@ pub(super) fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
     m.lock().unwrap_or_else(|e| e.into_inner())
 }
 
+/// `rows x cols` row-major, transposed.
+fn transpose(x: &[f32], rows: usize, cols: usize) -> Vec<f32> {
+    let mut t = vec![0f32; rows * cols];
+    for (r, row) in x.chunks_exact(cols).enumerate() {
+        for (c, &v) in row.iter().enumerate() {
+            t[c * rows + r] = v;
+        }
+    }
+    t
+}
+
 pub(super) fn frame_hash(x: &[f32]) -> u64 {
     let mut h = [
         0x9E37_79B9_7F4A_7C15u64,
@@ -149,6 +160,11 @@ impl Engine {
             w4a_eff: temporal::fold_conv4a(&self.d, g("conv4a.weight")),
             b4a: g("conv4a.bias"),
             w4b: g("conv4b.weight"),
+            w4b_t: transpose(
+                g("conv4b.weight"),
+                self.d.wc,
+                self.d.tc * self.d.k * self.d.k,
+            ),
             b4b: g("conv4b.bias"),
             fc1: g("fc1.weight"),
             fc1b: g("fc1.bias"),

@@ -119,6 +119,50 @@ pub(crate) fn fwd(
     }
 }
 
+/// The product of [`fwd`] (with a bias, not accumulating) vectorised over the output rows
+/// instead of the window's positions, from the weights transposed (`wt[r * m + i] = w[i *
+/// ldw + r]`): a narrow window (Conv4b's 12-wide rows, which leave a quarter of `fwd`'s
+/// lanes empty) fills every lane. Each output sums its taps in `fwd`'s order with the same
+/// fused multiply-adds, so the two agree bit for bit. Runs with AVX2 and FMA (and without
+/// AVX-512, whose `fwd` covers 16 lanes at once) for `m` a multiple of 16, and returns
+/// whether it did; otherwise it writes nothing and the caller uses [`fwd`].
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn fwd_t(
+    out: &mut [f32],
+    ldo: usize,
+    wt: &[f32],
+    m: usize,
+    src: &[f32],
+    offs: &[usize],
+    reg: &Region,
+    bias: &[f32],
+) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    if !super::simd::portable_kernels()
+        && m.is_multiple_of(16)
+        && !std::is_x86_feature_detected!("avx512f")
+        && std::is_x86_feature_detected!("avx2")
+        && std::is_x86_feature_detected!("fma")
+    {
+        check(src, offs, reg);
+        assert!(
+            m == 0 || ((m - 1) * ldo + reg.end <= out.len() && offs.len() * m <= wt.len()),
+            "operand too small"
+        );
+        assert!(bias.len() >= m, "bias too short");
+        let pix: Vec<(usize, usize)> = reg
+            .segs
+            .iter()
+            .flat_map(|sg| (0..sg.len).map(move |l| (sg.at + l, sg.src + l)))
+            .collect();
+        // SAFETY: the features are present; the asserts above bound every access.
+        unsafe { avx2::fwd_t(out, ldo, wt, m, src, offs, &pix, bias) };
+        return true;
+    }
+    let _ = (out, ldo, wt, m, src, offs, reg, bias);
+    false
+}
+
 /// `dst[i * ldd + r] = [dst +] scale * sum_s a[i * lda + s] * src[offs[r] + s']`.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn dot(
@@ -522,6 +566,81 @@ mod avx2 {
         }
     }
 
+    /// `NP` output positions x 16 output rows (12 accumulators): per tap, two vectors of
+    /// weights and one broadcast source value per position.
+    #[target_feature(enable = "avx2,fma")]
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn fwd_t_block<const NP: usize>(
+        out: *mut f32,
+        ldo: usize,
+        wt: *const f32,
+        m: usize,
+        src: *const f32,
+        offs: &[usize],
+        pix: &[(usize, usize)],
+        bias: [__m256; 2],
+    ) {
+        let sp: [usize; NP] = std::array::from_fn(|j| pix[j].1);
+        let mut acc = [bias; NP];
+        for (r, &off) in offs.iter().enumerate() {
+            // SAFETY (this function): the caller bounds tap `r`'s 16 weights within `wt`,
+            // every position's source within `src` and its outputs within `out`.
+            let w0 = unsafe { _mm256_loadu_ps(wt.add(r * m)) };
+            let w1 = unsafe { _mm256_loadu_ps(wt.add(r * m + 8)) };
+            for j in 0..NP {
+                let x = _mm256_set1_ps(unsafe { *src.add(off + sp[j]) });
+                acc[j][0] = _mm256_fmadd_ps(w0, x, acc[j][0]);
+                acc[j][1] = _mm256_fmadd_ps(w1, x, acc[j][1]);
+            }
+        }
+        for j in 0..NP {
+            let mut v = [0f32; 16];
+            unsafe {
+                _mm256_storeu_ps(v.as_mut_ptr(), acc[j][0]);
+                _mm256_storeu_ps(v.as_mut_ptr().add(8), acc[j][1]);
+            }
+            for (i, &x) in v.iter().enumerate() {
+                unsafe { *out.add(i * ldo + pix[j].0) = x };
+            }
+        }
+    }
+
+    #[target_feature(enable = "avx2,fma")]
+    #[allow(clippy::too_many_arguments)]
+    pub(super) unsafe fn fwd_t(
+        out: &mut [f32],
+        ldo: usize,
+        wt: &[f32],
+        m: usize,
+        src: &[f32],
+        offs: &[usize],
+        pix: &[(usize, usize)],
+        bias: &[f32],
+    ) {
+        for g in (0..m).step_by(16) {
+            // SAFETY: rows g..g + 16 exist in `out`, `wt` and `bias` (checked by the caller).
+            unsafe {
+                let b = [
+                    _mm256_loadu_ps(bias.as_ptr().add(g)),
+                    _mm256_loadu_ps(bias.as_ptr().add(g + 8)),
+                ];
+                let o = out.as_mut_ptr().add(g * ldo);
+                let w = wt.as_ptr().add(g);
+                let s = src.as_ptr();
+                for blk in pix.chunks(6) {
+                    match blk.len() {
+                        6 => fwd_t_block::<6>(o, ldo, w, m, s, offs, blk, b),
+                        5 => fwd_t_block::<5>(o, ldo, w, m, s, offs, blk, b),
+                        4 => fwd_t_block::<4>(o, ldo, w, m, s, offs, blk, b),
+                        3 => fwd_t_block::<3>(o, ldo, w, m, s, offs, blk, b),
+                        2 => fwd_t_block::<2>(o, ldo, w, m, s, offs, blk, b),
+                        _ => fwd_t_block::<1>(o, ldo, w, m, s, offs, blk, b),
+                    }
+                }
+            }
+        }
+    }
+
     /// Sum of the eight lanes.
     #[target_feature(enable = "avx2,fma")]
     fn hsum(v: __m256) -> f32 {
@@ -655,6 +774,9 @@ mod tests {
             // Full 16-wide segments in blocks of 6 rows, and 5-, 1-row tails.
             (11, 9, 2, 64),
             (7, 4, 3, 32),
+            // Conv4b's shape, in small: 16 and 32 rows on 12-wide rows.
+            (16, 40, 12, 12),
+            (32, 9, 5, 7),
         ] {
             for accumulate in [true, false] {
                 let src_rs = cols + 3;
@@ -682,6 +804,14 @@ mod tests {
                     accumulate,
                 );
                 let base = if accumulate { 1.0 } else { 0.0 };
+                if !accumulate {
+                    // The transposed kernel, where it runs, gives fwd's result bit for bit.
+                    let wt: Vec<f32> = (0..kk * m).map(|j| w[(j % m) * kk + j / m]).collect();
+                    let mut out_t = vec![f32::NAN; m * n];
+                    if fwd_t(&mut out_t, n, &wt, m, &src, &offs, &reg, &bias) {
+                        assert_eq!(out_t, out, "fwd_t {m} {kk} {rows}x{cols}");
+                    }
+                }
                 let at = |y: usize, x: usize| y * src_rs + x;
                 for i in 0..m {
                     for y in 0..rows {

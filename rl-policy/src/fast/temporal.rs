@@ -26,6 +26,8 @@ pub(crate) struct TParams<'a> {
     pub w4a_eff: Vec<f32>,
     pub b4a: &'a [f32],
     pub w4b: &'a [f32],
+    /// Conv4b's weights transposed, `(tc k k) x wc`, for [`rows::fwd_t`].
+    pub w4b_t: Vec<f32>,
     pub b4b: &'a [f32],
     pub fc1: &'a [f32],
     pub fc1b: &'a [f32],
@@ -452,18 +454,21 @@ fn forward_imp(
         sc.pad[..d.tc * na].copy_from_slice(a4);
         sc.pad[d.tc * na..].fill(0.0);
         let w = &mut acts.w[i * d.flat_w..(i + 1) * d.flat_w];
-        rows::fwd(
-            w,
-            d.nw * d.nw,
-            p.w4b,
-            d.tc * k2,
-            d.wc,
-            &sc.pad,
-            &sc.offs4b,
-            &sc.reg4b,
-            Some(p.b4b),
-            false,
-        );
+        let (nwn, reg) = (d.nw * d.nw, &sc.reg4b);
+        if !rows::fwd_t(w, nwn, &p.w4b_t, d.wc, &sc.pad, &sc.offs4b, reg, p.b4b) {
+            rows::fwd(
+                w,
+                nwn,
+                p.w4b,
+                d.tc * k2,
+                d.wc,
+                &sc.pad,
+                &sc.offs4b,
+                reg,
+                Some(p.b4b),
+                false,
+            );
+        }
         for v in w.iter_mut() {
             *v = fast_tanh(*v);
         }
