@@ -1,6 +1,6 @@
 //! The temporal features encoder and the heads, fused per sample: the difference stack
-//! (Concat of Table A1) folded into Conv4a's weights, Conv4a + ReLU, Conv4b + Tanh (the map W), Fc1 + ReLU, the actor
-//! FC2a-c and the critic FC3a-b, forward and backward.
+//! (Concat of Table A1) folded into Conv4a's weights, Conv4a + ReLU, Conv4b + Tanh (the
+//! map W), Fc1 + ReLU, the actor FC2a-c and the critic FC3a-b, forward and backward.
 
 // Kernels index several parallel arrays with one counter.
 #![allow(clippy::needless_range_loop)]
@@ -141,13 +141,13 @@ impl TemporalScratch {
         let k2 = d.k * d.k;
         let na = d.n4a * d.n4a;
         Self {
-            t: vec![0.0; d.cc * d.hw],
-            col4a: vec![0.0; d.cc * k2 * na],
-            dcol: vec![0.0; (d.cc * k2 * na).max(d.tc * k2 * d.nw * d.n4a)],
+            t: vec![0.0; d.f * d.hw],
+            col4a: vec![0.0; d.f * k2 * na],
+            dcol: vec![0.0; (d.f * k2 * na).max(d.tc * k2 * d.nw * d.n4a)],
             dw: vec![0.0; d.flat_w],
             da4: vec![0.0; d.tc * na],
-            dt: vec![0.0; d.cc * d.hw],
-            phase: vec![0.0; d.cc * d.side * d.stride * d.side.div_ceil(d.stride)],
+            dt: vec![0.0; d.f * d.hw],
+            phase: vec![0.0; d.f * d.side * d.stride * d.side.div_ceil(d.stride)],
             dw4a_eff: vec![0.0; d.tc * d.f * k2],
             wfull: vec![0.0; d.wc * d.nw * d.n4a],
             pad: vec![0.0; d.tc * na + d.k],
@@ -443,7 +443,7 @@ fn forward_imp(
             a4,
             na,
             Mat::new(&p.w4a_eff, d.tc, d.f * k2),
-            Mat::new(&sc.col4a[..d.f * k2 * na], d.f * k2, na),
+            Mat::new(&sc.col4a, d.f * k2, na),
             1.0,
             false,
         );
@@ -750,7 +750,7 @@ fn backward_imp(
             &mut sc.dw4a_eff,
             d.f * k2,
             Mat::new(&sc.da4, d.tc, na),
-            Mat::new(&sc.col4a[..d.f * k2 * na], d.f * k2, na).t(),
+            Mat::new(&sc.col4a, d.f * k2, na).t(),
             1.0,
             i > 0,
         );
