@@ -425,17 +425,25 @@ fn forward_imp(d: &Dims, p: &EncParams, frame: &[f32], s: &mut SpatialScratch, z
         1.0,
         false,
     );
-    // The channel max of the attended maps, and which channel gave it (first on ties).
+    // The channel max of the attended maps, and (for the backward pass only) which
+    // channel gave it (first on ties).
     s.mx.fill(f32::NEG_INFINITY);
     for ch in 0..c {
         let a = s.att[ch];
         let h = &s.h[ch * hw..(ch + 1) * hw];
-        let chf = ch as f32;
-        for ((m, am), &hv) in s.mx.iter_mut().zip(s.amax.iter_mut()).zip(h) {
-            let v = a * hv;
-            let gt = v > *m;
-            *m = if gt { v } else { *m };
-            *am = if gt { chf } else { *am };
+        if s.want_argmax {
+            let chf = ch as f32;
+            for ((m, am), &hv) in s.mx.iter_mut().zip(s.amax.iter_mut()).zip(h) {
+                let v = a * hv;
+                let gt = v > *m;
+                *m = if gt { v } else { *m };
+                *am = if gt { chf } else { *am };
+            }
+        } else {
+            for (m, &hv) in s.mx.iter_mut().zip(h) {
+                let v = a * hv;
+                *m = if v > *m { v } else { *m };
+            }
         }
     }
     // Spatial attention: 3x3 conv of [mean, max], sigmoid.
