@@ -10,8 +10,9 @@
 //! (and without the `gemm` crate's packing of one). Plain row-major products are one row.
 //!
 //! With AVX-512 the kernels are intrinsics over blocks of 4 output rows x 4 segments
-//! (16 accumulators, masked tails); with AVX2 and FMA, blocks of 4 rows x 1 segment (two
-//! 8-lane halves) for `fwd` and 4 rows x 3 taps for `dot`; elsewhere plain loops do the
+//! (16 accumulators, masked tails); with AVX2 and FMA, blocks of 6 rows (4 on partial
+//! segments) x 1 segment (two 8-lane halves) for `fwd`, 16 rows x 6 positions for
+//! [`fwd_t`] (narrow windows), and 4 rows x 3 taps for `dot`; elsewhere plain loops do the
 //! same sums. The two round
 //! differently: results agree to float precision across CPUs, exactly on one.
 
