@@ -151,13 +151,8 @@ pub(crate) fn fwd_t(
             "operand too small"
         );
         assert!(bias.len() >= m, "bias too short");
-        let pix: Vec<(usize, usize)> = reg
-            .segs
-            .iter()
-            .flat_map(|sg| (0..sg.len).map(move |l| (sg.at + l, sg.src + l)))
-            .collect();
         // SAFETY: the features are present; the asserts above bound every access.
-        unsafe { avx2::fwd_t(out, ldo, wt, m, src, offs, &pix, bias) };
+        unsafe { avx2::fwd_t(out, ldo, wt, m, src, offs, &reg.segs, bias) };
         return true;
     }
     let _ = (out, ldo, wt, m, src, offs, reg, bias);
@@ -567,8 +562,9 @@ mod avx2 {
         }
     }
 
-    /// `NP` output positions x 16 output rows (12 accumulators): per tap, two vectors of
-    /// weights and one broadcast source value per position.
+    /// `NP` consecutive output positions (compact `at..`, source `src..`) x 16 output rows
+    /// (12 accumulators): per tap, two vectors of weights and one broadcast source value
+    /// per position.
     #[target_feature(enable = "avx2,fma")]
     #[allow(clippy::too_many_arguments)]
     unsafe fn fwd_t_block<const NP: usize>(
@@ -578,10 +574,9 @@ mod avx2 {
         m: usize,
         src: *const f32,
         offs: &[usize],
-        pix: &[(usize, usize)],
+        at: usize,
         bias: [__m256; 2],
     ) {
-        let sp: [usize; NP] = std::array::from_fn(|j| pix[j].1);
         let mut acc = [bias; NP];
         for (r, &off) in offs.iter().enumerate() {
             // SAFETY (this function): the caller bounds tap `r`'s 16 weights within `wt`,
@@ -589,7 +584,7 @@ mod avx2 {
             let w0 = unsafe { _mm256_loadu_ps(wt.add(r * m)) };
             let w1 = unsafe { _mm256_loadu_ps(wt.add(r * m + 8)) };
             for j in 0..NP {
-                let x = _mm256_set1_ps(unsafe { *src.add(off + sp[j]) });
+                let x = _mm256_set1_ps(unsafe { *src.add(off + j) });
                 acc[j][0] = _mm256_fmadd_ps(w0, x, acc[j][0]);
                 acc[j][1] = _mm256_fmadd_ps(w1, x, acc[j][1]);
             }
@@ -601,7 +596,7 @@ mod avx2 {
                 _mm256_storeu_ps(v.as_mut_ptr().add(8), acc[j][1]);
             }
             for (i, &x) in v.iter().enumerate() {
-                unsafe { *out.add(i * ldo + pix[j].0) = x };
+                unsafe { *out.add(i * ldo + at + j) = x };
             }
         }
     }
@@ -615,11 +610,12 @@ mod avx2 {
         m: usize,
         src: &[f32],
         offs: &[usize],
-        pix: &[(usize, usize)],
+        segs: &[Seg],
         bias: &[f32],
     ) {
         for g in (0..m).step_by(16) {
-            // SAFETY: rows g..g + 16 exist in `out`, `wt` and `bias` (checked by the caller).
+            // SAFETY: rows g..g + 16 exist in `out`, `wt` and `bias`, and every segment's
+            // positions in `out` and (after each tap's offset) `src` (checked by the caller).
             unsafe {
                 let b = [
                     _mm256_loadu_ps(bias.as_ptr().add(g)),
@@ -627,15 +623,17 @@ mod avx2 {
                 ];
                 let o = out.as_mut_ptr().add(g * ldo);
                 let w = wt.as_ptr().add(g);
-                let s = src.as_ptr();
-                for blk in pix.chunks(6) {
-                    match blk.len() {
-                        6 => fwd_t_block::<6>(o, ldo, w, m, s, offs, blk, b),
-                        5 => fwd_t_block::<5>(o, ldo, w, m, s, offs, blk, b),
-                        4 => fwd_t_block::<4>(o, ldo, w, m, s, offs, blk, b),
-                        3 => fwd_t_block::<3>(o, ldo, w, m, s, offs, blk, b),
-                        2 => fwd_t_block::<2>(o, ldo, w, m, s, offs, blk, b),
-                        _ => fwd_t_block::<1>(o, ldo, w, m, s, offs, blk, b),
+                for sg in segs {
+                    for lo in (0..sg.len).step_by(6) {
+                        let (at, s) = (sg.at + lo, src.as_ptr().add(sg.src + lo));
+                        match (sg.len - lo).min(6) {
+                            6 => fwd_t_block::<6>(o, ldo, w, m, s, offs, at, b),
+                            5 => fwd_t_block::<5>(o, ldo, w, m, s, offs, at, b),
+                            4 => fwd_t_block::<4>(o, ldo, w, m, s, offs, at, b),
+                            3 => fwd_t_block::<3>(o, ldo, w, m, s, offs, at, b),
+                            2 => fwd_t_block::<2>(o, ldo, w, m, s, offs, at, b),
+                            _ => fwd_t_block::<1>(o, ldo, w, m, s, offs, at, b),
+                        }
                     }
                 }
             }
