@@ -434,15 +434,16 @@ fn forward_imp(d: &Dims, p: &EncParams, frame: &[f32], s: &mut SpatialScratch, z
         if s.want_argmax {
             let chf = ch as f32;
             for ((m, am), &hv) in s.mx.iter_mut().zip(s.amax.iter_mut()).zip(h) {
-                let v = a * hv;
-                let gt = v > *m;
-                *m = if gt { v } else { *m };
-                *am = if gt { chf } else { *am };
+                // A max and a blend, not a select with the stored value: LLVM turns that
+                // into masked stores, which are slow on AMD cores.
+                let (old, v) = (*m, a * hv);
+                let gt = if v > old { 1.0 } else { 0.0 };
+                *am += gt * (chf - *am);
+                *m = old.max(v);
             }
         } else {
             for (m, &hv) in s.mx.iter_mut().zip(h) {
-                let v = a * hv;
-                *m = if v > *m { v } else { *m };
+                *m = m.max(a * hv);
             }
         }
     }

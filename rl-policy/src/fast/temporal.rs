@@ -521,10 +521,11 @@ pub(crate) struct TGrads<'a> {
 
 #[inline(always)]
 fn relu_mask(g: &mut [f32], act: &[f32]) {
+    // A bit mask, not a conditional store: LLVM turns that into masked stores, which are
+    // slow on AMD cores.
     for (g, &a) in g.iter_mut().zip(act) {
-        if a <= 0.0 {
-            *g = 0.0;
-        }
+        let keep = if a <= 0.0 { 0 } else { u32::MAX };
+        *g = f32::from_bits(g.to_bits() & keep);
     }
 }
 
