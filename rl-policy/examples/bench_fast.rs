@@ -3,7 +3,8 @@
 //! without frame sharing.
 //!
 //! `cargo run --release -p rl-policy --example bench_fast -- [--train-batch 640]
-//! [--chunk-len 32] [--envs 16] [--reps 5] [--torch-json FILE]...`
+//! [--chunk-len 32] [--envs 16] [--reps 5] [--torch-json FILE]... [--b1-only | --rollout-only
+//! | --train-only]`
 //!
 //! - batch-1 inference: one 3-frame observation, nothing cached (every frame encoded), and
 //!   again with the rollout cache (one new frame per call), on rayon's pool (as many
@@ -114,6 +115,24 @@ fn main() -> Result<()> {
     );
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
 
+    // The training step.
+    let train = |chunk: usize| -> Result<f64> {
+        let mut opt = adam(&net, 5e-5)?;
+        let batch = BenchBatch::chunked(&cfg, train_batch, chunk, 3, &Device::Cpu)?;
+        bench_step(&net, &mut opt, &batch)?;
+        let mut ts = Vec::new();
+        for _ in 0..reps {
+            let t = Instant::now();
+            bench_step(&net, &mut opt, &batch)?;
+            ts.push(t.elapsed().as_secs_f64());
+        }
+        Ok(train_batch as f64 / median(ts))
+    };
+    if args.has("--train-only") {
+        println!("train_unshared_samples_per_s={:.1}", train(1)?);
+        return Ok(());
+    }
+
     // A one-thread pool, for the one-core figures.
     let one = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
@@ -195,19 +214,6 @@ fn main() -> Result<()> {
         "rollout_obs_per_s={rollout_cached:.0} (frame cache, {envs} envs) rollout_uncached_obs_per_s={rollout_plain:.0}"
     );
 
-    // The training step.
-    let train = |chunk: usize| -> Result<f64> {
-        let mut opt = adam(&net, 5e-5)?;
-        let batch = BenchBatch::chunked(&cfg, train_batch, chunk, 3, &Device::Cpu)?;
-        bench_step(&net, &mut opt, &batch)?;
-        let mut ts = Vec::new();
-        for _ in 0..reps {
-            let t = Instant::now();
-            bench_step(&net, &mut opt, &batch)?;
-            ts.push(t.elapsed().as_secs_f64());
-        }
-        Ok(train_batch as f64 / median(ts))
-    };
     let train_shared = train(chunk_len)?;
     let train_plain = train(1)?;
     let peak = peak_rss_mb().unwrap_or(f64::NAN);

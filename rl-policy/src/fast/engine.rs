@@ -33,6 +33,19 @@ pub(super) struct Engine {
     pub(super) pool: Mutex<Vec<Vec<f32>>>,
     pub(super) cache: Mutex<FrameCache>,
     pub(super) options: Mutex<FastOptions>,
+    /// Conv4a's and Conv4b's weights as the kernels want them, with the weights they were
+    /// made from: reused while those are unchanged (every call of a rollout).
+    pub(super) conv4: Mutex<Option<Conv4Weights>>,
+}
+
+/// Conv4a's weights folded over the difference stack and transposed, Conv4b's transposed,
+/// and the raw weights they came from.
+pub(super) struct Conv4Weights {
+    raw4a: Vec<f32>,
+    raw4b: Vec<f32>,
+    pub(super) w4a_eff: Arc<Vec<f32>>,
+    pub(super) w4a_t: Arc<Vec<f32>>,
+    pub(super) w4b_t: Arc<Vec<f32>>,
 }
 
 pub(super) fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
@@ -113,6 +126,7 @@ impl Engine {
             pool: Mutex::new(Vec::new()),
             cache: Mutex::new(FrameCache::default()),
             options: Mutex::new(FastOptions::default()),
+            conv4: Mutex::new(None),
         }
     }
 
@@ -156,15 +170,29 @@ impl Engine {
 
     pub(super) fn tparams<'a>(&self, flat: &'a [f32]) -> TParams<'a> {
         let g = |n: &str| &flat[self.layout.r(n)];
+        let (raw4a, raw4b) = (g("conv4a.weight"), g("conv4b.weight"));
+        let mut conv4 = lock(&self.conv4);
+        let fresh = conv4
+            .as_ref()
+            .is_some_and(|c| c.raw4a == raw4a && c.raw4b == raw4b);
+        if !fresh {
+            let d = &self.d;
+            let w4a_eff = temporal::fold_conv4a(d, raw4a);
+            *conv4 = Some(Conv4Weights {
+                raw4a: raw4a.to_vec(),
+                raw4b: raw4b.to_vec(),
+                w4a_t: Arc::new(transpose(&w4a_eff, d.tc, d.f * d.k * d.k)),
+                w4a_eff: Arc::new(w4a_eff),
+                w4b_t: Arc::new(transpose(raw4b, d.wc, d.tc * d.k * d.k)),
+            });
+        }
+        let c = conv4.as_ref().expect("set above");
         TParams {
-            w4a_eff: temporal::fold_conv4a(&self.d, g("conv4a.weight")),
+            w4a_eff: c.w4a_eff.clone(),
+            w4a_t: c.w4a_t.clone(),
             b4a: g("conv4a.bias"),
-            w4b: g("conv4b.weight"),
-            w4b_t: transpose(
-                g("conv4b.weight"),
-                self.d.wc,
-                self.d.tc * self.d.k * self.d.k,
-            ),
+            w4b: raw4b,
+            w4b_t: c.w4b_t.clone(),
             b4b: g("conv4b.bias"),
             fc1: g("fc1.weight"),
             fc1b: g("fc1.bias"),

@@ -154,20 +154,23 @@ impl NetOp {
                     ..FrameCache::default()
                 };
             }
-            hashes = (0..nu).map(|u| frame_hash(frame(u))).collect();
-            #[allow(clippy::needless_range_loop)]
-            for u in 0..nu {
-                if let Some(slots) = cache.index.get(&hashes[u]) {
-                    for &j in slots {
+            hashes = (0..nu)
+                .into_par_iter()
+                .map(|u| frame_hash(frame(u)))
+                .collect();
+            let cache = &*cache;
+            z.par_chunks_mut(d.hw)
+                .zip(have.par_iter_mut())
+                .enumerate()
+                .for_each(|(u, (zu, hit))| {
+                    for &j in cache.index.get(&hashes[u]).into_iter().flatten() {
                         if cache.frames[j * per_frame..(j + 1) * per_frame] == *frame(u) {
-                            z[u * d.hw..(u + 1) * d.hw]
-                                .copy_from_slice(&cache.z[j * d.hw..(j + 1) * d.hw]);
-                            have[u] = true;
+                            zu.copy_from_slice(&cache.z[j * d.hw..(j + 1) * d.hw]);
+                            *hit = true;
                             break;
                         }
                     }
-                }
-            }
+                });
         }
         z.par_chunks_mut(FRAME_CHUNK * d.hw)
             .enumerate()
@@ -187,13 +190,18 @@ impl NetOp {
             });
         if use_cache {
             let mut cache = lock(&e.cache);
-            cache.frames.clear();
-            cache.z.clear();
+            let cache = &mut *cache;
             cache.index.clear();
             for (u, &h) in hashes.iter().enumerate() {
-                cache.frames.extend_from_slice(frame(u));
                 cache.index.entry(h).or_default().push(u);
             }
+            cache.frames.resize(nu * per_frame, 0.0);
+            cache
+                .frames
+                .par_chunks_mut(per_frame)
+                .enumerate()
+                .for_each(|(u, dst)| dst.copy_from_slice(frame(u)));
+            cache.z.clear();
             cache.z.extend_from_slice(&z);
         }
         // The temporal encoder and the heads.
@@ -219,7 +227,7 @@ impl NetOp {
         // Pack: mean, value, Z per frame, W.
         let ow = d.out_width();
         let mut out = vec![0f32; b * ow];
-        for (s, row) in out.chunks_mut(ow).enumerate() {
+        out.par_chunks_mut(ow).enumerate().for_each(|(s, row)| {
             row[..d.a].copy_from_slice(&acts.mean[s * d.a..(s + 1) * d.a]);
             row[d.a] = acts.value[s];
             for k in 0..d.f {
@@ -228,7 +236,7 @@ impl NetOp {
                     .copy_from_slice(&z[u * d.hw..(u + 1) * d.hw]);
             }
             row[d.a + 1 + d.f * d.hw..].copy_from_slice(&acts.w[s * d.flat_w..(s + 1) * d.flat_w]);
-        }
+        });
         *lock(&self.saved) = Some(Saved {
             train,
             b,

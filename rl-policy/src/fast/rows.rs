@@ -776,6 +776,8 @@ mod tests {
             // Conv4b's shape, in small: 16 and 32 rows on 12-wide rows.
             (16, 40, 12, 12),
             (32, 9, 5, 7),
+            // Wide regions (36 segments of 16) with a partial tap block.
+            (6, 7, 9, 64),
         ] {
             for accumulate in [true, false] {
                 let src_rs = cols + 3;

@@ -527,10 +527,13 @@ fn backward_imp(
                 let base = sy * n + (xlo as isize + dx) as usize;
                 let len = xhi - xlo;
                 let g = &dz[y * n + xlo..y * n + xhi];
-                for i in 0..len {
-                    let q = base + i;
-                    ds[q] += g[i] * uk[q];
-                    duk[q] = g[i] * s.s[q];
+                let (dsr, ukr) = (&mut ds[base..base + len], &uk[base..base + len]);
+                let (dukr, sr) = (&mut duk[base..base + len], &s.s[base..base + len]);
+                for (((dsv, dukv), &gv), (&u, &sv)) in
+                    dsr.iter_mut().zip(dukr).zip(g).zip(ukr.iter().zip(sr))
+                {
+                    *dsv += gv * u;
+                    *dukv = gv * sv;
                 }
             }
         }
@@ -663,10 +666,11 @@ fn backward_imp(
         let blk_x = &mut rest[ch * hw..(ch + 1) * hw];
         const L: usize = 16;
         let (mut sg, mut sgx) = ([0f32; L], [0f32; L]);
-        for i0 in (0..hw).step_by(L) {
-            let n = L.min(hw - i0);
-            for l in 0..n {
-                let i = i0 + l;
+        // Lane l of the sums takes positions l, l + 16, ... (full blocks in fixed lanes,
+        // so the loop vectorises; the tail in the same lanes).
+        macro_rules! step {
+            ($i:expr, $l:expr) => {{
+                let (i, l) = ($i, $l);
                 let r = pre[i].max(0.0);
                 let xhat = (r - mu) * inv;
                 sg[l] += g[i];
@@ -675,7 +679,16 @@ fn backward_imp(
                 g[i] *= mask;
                 blk_m[i] = mask;
                 blk_x[i] = mask * xhat;
+            }};
+        }
+        let full = hw / L * L;
+        for i0 in (0..full).step_by(L) {
+            for l in 0..L {
+                step!(i0 + l, l);
             }
+        }
+        for (l, i) in (full..hw).enumerate() {
+            step!(i, l);
         }
         let (sg, sgx) = (sg.iter().sum::<f32>(), sgx.iter().sum::<f32>());
         acc.dbeta[ch] += sg;

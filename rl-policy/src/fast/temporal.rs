@@ -5,6 +5,8 @@
 // Kernels index several parallel arrays with one counter.
 #![allow(clippy::needless_range_loop)]
 
+use std::sync::Arc;
+
 use super::Dims;
 use super::gemm::{Mat, matmul};
 use super::rows;
@@ -23,11 +25,13 @@ dispatch! {
 /// The temporal encoder's and heads' weights: views into the flat parameter vector.
 pub(crate) struct TParams<'a> {
     /// Conv4a's weights folded over the difference stack (see [`fold_conv4a`]).
-    pub w4a_eff: Vec<f32>,
+    pub w4a_eff: Arc<Vec<f32>>,
+    /// The same folded weights transposed, `(f k k) x tc`, for [`rows::fwd_t`].
+    pub w4a_t: Arc<Vec<f32>>,
     pub b4a: &'a [f32],
     pub w4b: &'a [f32],
     /// Conv4b's weights transposed, `(tc k k) x wc`, for [`rows::fwd_t`].
-    pub w4b_t: Vec<f32>,
+    pub w4b_t: Arc<Vec<f32>>,
     pub b4b: &'a [f32],
     pub fc1: &'a [f32],
     pub fc1b: &'a [f32],
@@ -117,6 +121,12 @@ pub(crate) struct TemporalScratch {
     da4: Vec<f32>,
     dt: Vec<f32>,
     phase: Vec<f32>,
+    /// The frames split into their `stride x stride` phases (`f x st x st` planes of
+    /// `pw x pw`), so that the strided Conv4a is a stride-1 window product: its taps
+    /// `(c, ky, kx)` as offsets into the planes, and its output window.
+    planes: Vec<f32>,
+    offs4a: Vec<usize>,
+    reg4a: rows::Region,
     /// The gradient of the folded Conv4a weights, summed over a chunk's samples.
     dw4a_eff: Vec<f32>,
     /// Conv4b's output on the full-width grid (`wc x nw * n4a`), and Conv4a's output
@@ -140,6 +150,7 @@ impl TemporalScratch {
     pub fn new(d: &Dims, chunk: usize) -> Self {
         let k2 = d.k * d.k;
         let na = d.n4a * d.n4a;
+        let pw = d.side.div_ceil(d.stride);
         Self {
             t: vec![0.0; d.f * d.hw],
             col4a: vec![0.0; d.f * k2 * na],
@@ -148,6 +159,15 @@ impl TemporalScratch {
             da4: vec![0.0; d.tc * na],
             dt: vec![0.0; d.f * d.hw],
             phase: vec![0.0; d.f * d.side * d.stride * d.side.div_ceil(d.stride)],
+            planes: vec![0.0; d.f * d.stride * d.stride * pw * pw],
+            offs4a: (0..d.f * k2)
+                .map(|r| {
+                    let (c, ky, kx) = (r / k2, r % k2 / d.k, r % d.k);
+                    let plane = (c * d.stride + ky % d.stride) * d.stride + kx % d.stride;
+                    plane * pw * pw + (ky / d.stride) * pw + kx / d.stride
+                })
+                .collect(),
+            reg4a: rows::Region::new(d.n4a, d.n4a, d.n4a, pw),
             dw4a_eff: vec![0.0; d.tc * d.f * k2],
             wfull: vec![0.0; d.wc * d.nw * d.n4a],
             pad: vec![0.0; d.tc * na + d.k],
@@ -377,20 +397,31 @@ fn unfold_conv4a_grad(d: &Dims, dw_eff: &[f32], dw4a: &mut [f32]) {
 }
 
 /// Sample `s`'s frames, in order, as `f` channels of `t`.
+/// Sample `s`'s frames split into their stride phases: plane `(j, py, px)` holds
+/// `z_j[st a + py][st b + px]` at `(a, b)`, row stride `pw`.
 #[inline(always)]
-fn frames_of(d: &Dims, src: ZSrc<'_>, s: usize, t: &mut [f32]) {
+fn to_planes(d: &Dims, src: ZSrc<'_>, s: usize, planes: &mut [f32]) {
+    let (st, n) = (d.stride, d.side);
+    let pw = n.div_ceil(st);
     for j in 0..d.f {
-        t[j * d.hw..(j + 1) * d.hw].copy_from_slice(src.get(d, s, j));
+        let zj = src.get(d, s, j);
+        for y in 0..n {
+            let row = &zj[y * n..(y + 1) * n];
+            let base = ((j * st + y % st) * st) * pw * pw + (y / st) * pw;
+            for px in 0..st {
+                let dst = &mut planes[base + px * pw * pw..][..n.saturating_sub(px).div_ceil(st)];
+                for (o, &v) in dst.iter_mut().zip(row[px..].iter().step_by(st)) {
+                    *o = v;
+                }
+            }
+        }
     }
 }
 
 #[inline(always)]
-fn add_bias_rows(x: &mut [f32], rows: usize, cols: usize, b: &[f32]) {
-    for r in 0..rows {
-        let bias = b[r];
-        for v in &mut x[r * cols..(r + 1) * cols] {
-            *v += bias;
-        }
+fn frames_of(d: &Dims, src: ZSrc<'_>, s: usize, t: &mut [f32]) {
+    for j in 0..d.f {
+        t[j * d.hw..(j + 1) * d.hw].copy_from_slice(src.get(d, s, j));
     }
 }
 
@@ -427,27 +458,24 @@ fn forward_imp(
     let na = d.n4a * d.n4a;
     let k2 = d.k * d.k;
     for i in 0..count {
-        frames_of(d, z, s0 + i, &mut sc.t);
-        im2col(
-            &sc.t,
-            d.f,
-            d.side,
-            d.k,
-            d.stride,
-            d.n4a,
-            &mut sc.col4a,
-            &mut sc.phase,
-        );
+        to_planes(d, z, s0 + i, &mut sc.planes);
         let a4 = &mut acts.a4[i * d.tc * na..(i + 1) * d.tc * na];
-        matmul(
-            a4,
-            na,
-            Mat::new(&p.w4a_eff, d.tc, d.f * k2),
-            Mat::new(&sc.col4a, d.f * k2, na),
-            1.0,
-            false,
-        );
-        add_bias_rows(a4, d.tc, na, p.b4a);
+        let (planes, offs, reg) = (&sc.planes, &sc.offs4a, &sc.reg4a);
+        if !rows::fwd_t(a4, na, &p.w4a_t, d.tc, planes, offs, reg, p.b4a) {
+            let wa = &p.w4a_eff;
+            rows::fwd(
+                a4,
+                na,
+                wa,
+                d.f * k2,
+                d.tc,
+                planes,
+                offs,
+                reg,
+                Some(p.b4a),
+                false,
+            );
+        }
         for v in a4.iter_mut() {
             *v = v.max(0.0);
         }
