@@ -215,6 +215,46 @@ pub(crate) fn dot(
     }
 }
 
+/// The product of [`dot`] vectorised over the rows `i` instead of the window's positions,
+/// from `a` transposed (`at[s * m + i] = a[i * lda + s]`, compact positions `s`): a narrow
+/// window (Conv4b's 12-wide rows, which leave a quarter of `dot`'s lanes empty) fills every
+/// lane and needs no lane sums. Each output sums its positions in order, one fused
+/// multiply-add each, so it agrees with `dot` to float precision (not bit for bit). Runs
+/// with AVX2 and FMA (and without AVX-512) for `m` a multiple of 16, and returns whether it
+/// did; otherwise it writes nothing and the caller uses [`dot`].
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn dot_t(
+    dst: &mut [f32],
+    ldd: usize,
+    at: &[f32],
+    m: usize,
+    src: &[f32],
+    offs: &[usize],
+    reg: &Region,
+    scale: f32,
+    accumulate: bool,
+) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    if !super::simd::portable_kernels()
+        && m.is_multiple_of(16)
+        && !std::is_x86_feature_detected!("avx512f")
+        && std::is_x86_feature_detected!("avx2")
+        && std::is_x86_feature_detected!("fma")
+    {
+        check(src, offs, reg);
+        let nr = offs.len();
+        assert!(
+            m == 0 || ((m - 1) * ldd + nr <= dst.len() && reg.end * m <= at.len()),
+            "operand too small"
+        );
+        // SAFETY: the features are present; the asserts above bound every access.
+        unsafe { avx2::dot_t(dst, ldd, at, m, src, offs, &reg.segs, scale, accumulate) };
+        return true;
+    }
+    let _ = (dst, ldd, at, m, src, offs, reg, scale, accumulate);
+    false
+}
+
 #[cfg(target_arch = "x86_64")]
 // Register blocks are indexed by their row and column counters.
 #[allow(clippy::needless_range_loop)]
@@ -640,6 +680,97 @@ mod avx2 {
         }
     }
 
+    /// `NT` taps against 16 rows over every position of `segs`: two registers of rows per
+    /// tap, the taps' source values broadcast; the sums go to `tmp[t * 16 + i]`.
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn dot_t_block<const NT: usize>(
+        tmp: &mut [f32],
+        at: *const f32,
+        m: usize,
+        src: *const f32,
+        offs: &[usize],
+        segs: &[Seg],
+    ) {
+        let mut acc = [[_mm256_setzero_ps(); 2]; NT];
+        let o: [usize; NT] = std::array::from_fn(|t| offs[t]);
+        for sg in segs {
+            for j in 0..sg.len {
+                // SAFETY (this function): the caller bounds every position's 16 rows within
+                // `at` and every tap's source within `src`.
+                let (a0, a1) = unsafe {
+                    let p = at.add((sg.at + j) * m);
+                    (_mm256_loadu_ps(p), _mm256_loadu_ps(p.add(8)))
+                };
+                for t in 0..NT {
+                    let x = _mm256_set1_ps(unsafe { *src.add(o[t] + sg.src + j) });
+                    acc[t][0] = _mm256_fmadd_ps(a0, x, acc[t][0]);
+                    acc[t][1] = _mm256_fmadd_ps(a1, x, acc[t][1]);
+                }
+            }
+        }
+        for (t, a) in acc.iter().enumerate() {
+            let v = &mut tmp[t * 16..t * 16 + 16];
+            // SAFETY: 16 values in bounds.
+            unsafe {
+                _mm256_storeu_ps(v.as_mut_ptr(), a[0]);
+                _mm256_storeu_ps(v.as_mut_ptr().add(8), a[1]);
+            }
+        }
+    }
+
+    /// Taps per chunk of [`dot_t`]: their sums are gathered tap-major in a small buffer and
+    /// then added to `dst` row by row (16 rows a large power of two apart would otherwise
+    /// be written a value at a time, and alias in the cache).
+    const DOT_T_CHUNK: usize = 96;
+
+    #[target_feature(enable = "avx2,fma")]
+    #[allow(clippy::too_many_arguments)]
+    pub(super) unsafe fn dot_t(
+        dst: &mut [f32],
+        ldd: usize,
+        at: &[f32],
+        m: usize,
+        src: &[f32],
+        offs: &[usize],
+        segs: &[Seg],
+        scale: f32,
+        accumulate: bool,
+    ) {
+        let nr = offs.len();
+        let mut tmp = [0f32; DOT_T_CHUNK * 16];
+        for g in (0..m).step_by(16) {
+            for r0 in (0..nr).step_by(DOT_T_CHUNK) {
+                let nc = (nr - r0).min(DOT_T_CHUNK);
+                let mut r = r0;
+                while r < r0 + nc {
+                    let nt = (r0 + nc - r).min(6);
+                    let tm = &mut tmp[(r - r0) * 16..];
+                    // SAFETY: rows g..g + 16 of `at`, taps r..r + nt, checked by the caller.
+                    unsafe {
+                        let a = at.as_ptr().add(g);
+                        let (o, s) = (&offs[r..r + nt], src.as_ptr());
+                        match nt {
+                            6 => dot_t_block::<6>(tm, a, m, s, o, segs),
+                            5 => dot_t_block::<5>(tm, a, m, s, o, segs),
+                            4 => dot_t_block::<4>(tm, a, m, s, o, segs),
+                            3 => dot_t_block::<3>(tm, a, m, s, o, segs),
+                            2 => dot_t_block::<2>(tm, a, m, s, o, segs),
+                            _ => dot_t_block::<1>(tm, a, m, s, o, segs),
+                        }
+                    }
+                    r += nt;
+                }
+                for i in 0..16 {
+                    let row = &mut dst[(g + i) * ldd + r0..(g + i) * ldd + r0 + nc];
+                    for (t, d) in row.iter_mut().enumerate() {
+                        let v = scale * tmp[t * 16 + i];
+                        *d = if accumulate { *d + v } else { v };
+                    }
+                }
+            }
+        }
+    }
+
     /// Sum of the eight lanes.
     #[target_feature(enable = "avx2,fma")]
     fn hsum(v: __m256) -> f32 {
@@ -649,6 +780,48 @@ mod avx2 {
         let s = _mm_add_ps(s, _mm_movehl_ps(s, s));
         let s = _mm_add_ss(s, _mm_shuffle_ps(s, s, 1));
         _mm_cvtss_f32(s)
+    }
+
+    /// [`dot_block`] on a region of full 16-wide segments only: no lane masks, and the
+    /// taps' windows loaded before the rows, so that the `MR x NB` accumulators, `NB`
+    /// windows and one row fit the 16 registers (no spills). The same multiply-adds in
+    /// the same order, so the same bits.
+    #[target_feature(enable = "avx2,fma")]
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn dot_block_full<const MR: usize, const NB: usize>(
+        dst: *mut f32,
+        ldd: usize,
+        a: *const f32,
+        lda: usize,
+        src: *const f32,
+        offs: &[usize],
+        segs: &[Seg],
+        scale: f32,
+        accumulate: bool,
+    ) {
+        let mut acc = [[_mm256_setzero_ps(); NB]; MR];
+        let o: [usize; NB] = std::array::from_fn(|s| offs[s]);
+        for sg in segs {
+            for h in 0..2 {
+                // SAFETY: full segments; rows and offsets bounded by the caller.
+                let b: [__m256; NB] = std::array::from_fn(|s| unsafe {
+                    _mm256_loadu_ps(src.add(o[s] + sg.src + 8 * h))
+                });
+                for i in 0..MR {
+                    let av = unsafe { _mm256_loadu_ps(a.add(i * lda + sg.at + 8 * h)) };
+                    for s in 0..NB {
+                        acc[i][s] = _mm256_fmadd_ps(av, b[s], acc[i][s]);
+                    }
+                }
+            }
+        }
+        for i in 0..MR {
+            for s in 0..NB {
+                let v = scale * hsum(acc[i][s]);
+                let d = unsafe { &mut *dst.add(i * ldd + s) };
+                *d = if accumulate { *d + v } else { v };
+            }
+        }
     }
 
     #[target_feature(enable = "avx2,fma")]
@@ -665,6 +838,7 @@ mod avx2 {
         accumulate: bool,
     ) {
         let mut acc = [[_mm256_setzero_ps(); NB]; MR];
+        let o: [usize; NB] = std::array::from_fn(|s| offs[s]);
         for sg in segs {
             let mk = masks(sg.len);
             for h in 0..2 {
@@ -682,12 +856,13 @@ mod avx2 {
                         _mm256_maskload_ps(p, mk[h])
                     }
                 };
-                let av: [__m256; MR] =
-                    std::array::from_fn(|i| unsafe { ld(a.add(i * lda + sg.at + 8 * h)) });
-                for s in 0..NB {
-                    let b = unsafe { ld(src.add(offs[s] + sg.src + 8 * h)) };
-                    for i in 0..MR {
-                        acc[i][s] = _mm256_fmadd_ps(av[i], b, acc[i][s]);
+                // The taps' windows first, then one row at a time (fewer live registers).
+                let b: [__m256; NB] =
+                    std::array::from_fn(|s| ld(unsafe { src.add(o[s] + sg.src + 8 * h) }));
+                for i in 0..MR {
+                    let av = ld(unsafe { a.add(i * lda + sg.at + 8 * h) });
+                    for s in 0..NB {
+                        acc[i][s] = _mm256_fmadd_ps(av, b[s], acc[i][s]);
                     }
                 }
             }
@@ -716,6 +891,7 @@ mod avx2 {
         accumulate: bool,
     ) {
         let nr = offs.len();
+        let full = segs.iter().all(|sg| sg.len == 16);
         let mut i = 0;
         while i < m {
             let mr = (m - i).min(4);
@@ -732,6 +908,9 @@ mod avx2 {
                     macro_rules! go {
                         ($mr:literal) => {
                             match nb {
+                                3 if full => dot_block_full::<$mr, 3>(
+                                    d, ldd, ap, lda, s, o, segs, scale, accumulate,
+                                ),
                                 3 => dot_block::<$mr, 3>(
                                     d, ldd, ap, lda, s, o, segs, scale, accumulate,
                                 ),
@@ -834,6 +1013,13 @@ mod tests {
                     .collect();
                 let mut d = vec![0.5f32; m * kk];
                 dot(&mut d, kk, &a, n, m, &src, &offs, &reg, 2.0, accumulate);
+                // The transposed kernel, where it runs, against the same sums.
+                let a_t: Vec<f32> = (0..n * m).map(|j| a[(j % m) * n + j / m]).collect();
+                let mut d_t = vec![0.5f32; m * kk];
+                let ran = dot_t(&mut d_t, kk, &a_t, m, &src, &offs, &reg, 2.0, accumulate);
+                if !ran {
+                    d_t.copy_from_slice(&d);
+                }
                 for i in 0..m {
                     for r in 0..kk {
                         let mut want = 0f32;
@@ -846,6 +1032,10 @@ mod tests {
                         assert!(
                             (d[i * kk + r] - want).abs() < 1e-3,
                             "dot {m} {kk} {rows}x{cols}"
+                        );
+                        assert!(
+                            (d_t[i * kk + r] - want).abs() < 1e-3,
+                            "dot_t {m} {kk} {rows}x{cols}"
                         );
                     }
                 }

@@ -118,6 +118,8 @@ pub(crate) struct TemporalScratch {
     col4a: Vec<f32>,
     dcol: Vec<f32>,
     dw: Vec<f32>,
+    /// `dw` transposed (positions x channels), for [`rows::dot_t`].
+    dwt: Vec<f32>,
     da4: Vec<f32>,
     dt: Vec<f32>,
     phase: Vec<f32>,
@@ -156,6 +158,7 @@ impl TemporalScratch {
             col4a: vec![0.0; d.f * k2 * na],
             dcol: vec![0.0; (d.f * k2 * na).max(d.tc * k2 * d.nw * d.n4a)],
             dw: vec![0.0; d.flat_w],
+            dwt: vec![0.0; d.flat_w],
             da4: vec![0.0; d.tc * na],
             dt: vec![0.0; d.f * d.hw],
             phase: vec![0.0; d.f * d.side * d.stride * d.side.div_ceil(d.stride)],
@@ -740,18 +743,17 @@ fn backward_imp(
         }
         sc.pad[..d.tc * na].copy_from_slice(a4);
         sc.pad[d.tc * na..].fill(0.0);
-        rows::dot(
-            &mut grad[o.w4b..o.w4b + d.wc * d.tc * k2],
-            d.tc * k2,
-            &sc.dw,
-            nwn,
-            d.wc,
-            &sc.pad,
-            &sc.offs4b,
-            &sc.reg4b,
-            1.0,
-            true,
-        );
+        // Conv4b's weight gradient, by output channels where that kernel runs.
+        for (q, row) in sc.dwt.chunks_exact_mut(d.wc).enumerate() {
+            for (c, v) in row.iter_mut().enumerate() {
+                *v = sc.dw[c * nwn + q];
+            }
+        }
+        let g4b = &mut grad[o.w4b..o.w4b + d.wc * d.tc * k2];
+        let (pad, offs, reg) = (&sc.pad, &sc.offs4b, &sc.reg4b);
+        if !rows::dot_t(g4b, d.tc * k2, &sc.dwt, d.wc, pad, offs, reg, 1.0, true) {
+            rows::dot(g4b, d.tc * k2, &sc.dw, nwn, d.wc, pad, offs, reg, 1.0, true);
+        }
         let dcol = &mut sc.dcol[..d.tc * k2 * wide];
         matmul(
             dcol,
