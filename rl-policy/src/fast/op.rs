@@ -172,22 +172,31 @@ impl NetOp {
                     }
                 });
         }
-        z.par_chunks_mut(FRAME_CHUNK * d.hw)
+        // The frames the cache did not hold, in chunks of fewer frames when there are few, so
+        // a batch-1 call spreads over the cores (a frame's Z does not depend on the chunking);
+        // a single frame is encoded on the calling thread.
+        let mut todo: Vec<(usize, &mut [f32])> = z
+            .chunks_mut(d.hw)
             .enumerate()
-            .for_each(|(ci, zc)| {
-                let lo = ci * FRAME_CHUNK;
-                if (lo..(lo + FRAME_CHUNK).min(nu)).all(|u| have[u]) {
-                    return;
-                }
-                let mut w = e.worker();
-                w.sp.want_argmax = false;
-                for (j, zu) in zc.chunks_mut(d.hw).enumerate() {
-                    if !have[lo + j] {
-                        spatial::forward(d, &enc, frame(lo + j), &mut w.sp, zu);
-                    }
-                }
-                e.give_back(w);
-            });
+            .filter(|(u, _)| !have[*u])
+            .collect();
+        let encode = |part: &mut [(usize, &mut [f32])]| {
+            let mut w = e.worker();
+            w.sp.want_argmax = false;
+            for (u, zu) in part.iter_mut() {
+                spatial::forward(d, &enc, frame(*u), &mut w.sp, zu);
+            }
+            e.give_back(w);
+        };
+        if todo.len() <= 1 {
+            encode(&mut todo);
+        } else {
+            let fc = FRAME_CHUNK
+                .min(todo.len().div_ceil(rayon::current_num_threads()))
+                .max(1);
+            todo.par_chunks_mut(fc).for_each(encode);
+        }
+        drop(todo);
         if use_cache {
             let mut cache = lock(&e.cache);
             let cache = &mut *cache;
@@ -427,7 +436,9 @@ impl CustomOp2 for NetOp {
     ) -> candle_core::Result<(CpuStorage, Shape)> {
         let obs = cpu_f32(s1, l1, "observations")?;
         let flat = cpu_f32(s2, l2, "parameters")?;
-        let out = self.run_forward(obs, flat)?;
+        // On one of the pool's threads as a whole: one hand-over per call instead of one
+        // per parallel loop (a loop over one item then runs inline).
+        let out = rayon::scope(|_| self.run_forward(obs, flat))?;
         let b = out.len() / self.engine.d.out_width();
         Ok((
             CpuStorage::F32(out),
@@ -449,11 +460,13 @@ impl CustomOp2 for NetOp {
         let (Storage::Cpu(gs), Storage::Cpu(os), Storage::Cpu(ps)) = (&*gs, &*os, &*ps) else {
             candle_core::bail!("fast net: CPU tensors only");
         };
-        let grad = self.run_backward(
-            cpu_f32(os, ol, "observations")?,
-            cpu_f32(ps, pl, "parameters")?,
-            cpu_f32(gs, gl, "output gradient")?,
-        )?;
+        let grad = rayon::scope(|_| {
+            self.run_backward(
+                cpu_f32(os, ol, "observations")?,
+                cpu_f32(ps, pl, "parameters")?,
+                cpu_f32(gs, gl, "output gradient")?,
+            )
+        })?;
         let n = grad.len();
         Ok((None, Some(Tensor::from_vec(grad, n, arg2.device())?)))
     }

@@ -399,7 +399,6 @@ fn unfold_conv4a_grad(d: &Dims, dw_eff: &[f32], dw4a: &mut [f32]) {
     }
 }
 
-/// Sample `s`'s frames, in order, as `f` channels of `t`.
 /// Sample `s`'s frames split into their stride phases: plane `(j, py, px)` holds
 /// `z_j[st a + py][st b + px]` at `(a, b)`, row stride `pw`.
 #[inline(always)]
@@ -421,6 +420,7 @@ fn to_planes(d: &Dims, src: ZSrc<'_>, s: usize, planes: &mut [f32]) {
     }
 }
 
+/// Sample `s`'s frames, in order, as `f` channels of `t`.
 #[inline(always)]
 fn frames_of(d: &Dims, src: ZSrc<'_>, s: usize, t: &mut [f32]) {
     for j in 0..d.f {
