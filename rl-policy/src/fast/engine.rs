@@ -65,6 +65,19 @@ fn transpose(x: &[f32], rows: usize, cols: usize) -> Vec<f32> {
     t
 }
 
+/// Whether `a` and `b` hold the same bits (a cache key compare: unlike `==` on floats,
+/// NaN matches itself and -0 does not match 0), in blocks that vectorise.
+pub(super) fn same_bits(a: &[f32], b: &[f32]) -> bool {
+    const L: usize = 64;
+    a.len() == b.len()
+        && a.chunks(L).zip(b.chunks(L)).all(|(x, y)| {
+            x.iter()
+                .zip(y)
+                .fold(0u32, |acc, (u, v)| acc | (u.to_bits() ^ v.to_bits()))
+                == 0
+        })
+}
+
 pub(super) fn frame_hash(x: &[f32]) -> u64 {
     let mut h = [
         0x9E37_79B9_7F4A_7C15u64,
@@ -174,7 +187,7 @@ impl Engine {
         let mut conv4 = lock(&self.conv4);
         let fresh = conv4
             .as_ref()
-            .is_some_and(|c| c.raw4a == raw4a && c.raw4b == raw4b);
+            .is_some_and(|c| same_bits(&c.raw4a, raw4a) && same_bits(&c.raw4b, raw4b));
         if !fresh {
             let d = &self.d;
             let w4a_eff = temporal::fold_conv4a(d, raw4a);
@@ -234,5 +247,22 @@ impl Engine {
             b3: flat[self.layout.r("enc.conv3b.bias")][0],
             ..EncParams::default()
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::same_bits;
+
+    #[test]
+    fn same_bits_compares_bit_patterns() {
+        let a: Vec<f32> = (0..200).map(|i| i as f32 * 0.5).collect();
+        let mut b = a.clone();
+        assert!(same_bits(&a, &b));
+        b[137] = f32::from_bits(b[137].to_bits() ^ 1);
+        assert!(!same_bits(&a, &b));
+        assert!(!same_bits(&a, &a[..199]));
+        assert!(same_bits(&[f32::NAN], &[f32::NAN]));
+        assert!(!same_bits(&[0.0], &[-0.0]));
     }
 }

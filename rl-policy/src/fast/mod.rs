@@ -49,7 +49,7 @@ use crate::config::{TEMPORAL_KERNEL, TEMPORAL_STRIDE, TrackerNetConfig};
 use crate::error::{Error, Result};
 use crate::net::{NetOutput, TrackerNet};
 use crate::policy::{Actor, Policy};
-use engine::{Engine, FrameCache, frame_hash, lock};
+use engine::{Engine, FrameCache, frame_hash, lock, same_bits};
 use frames::{Frames, dedupe};
 pub use layout::{ParamLayout, ParamSlot};
 use op::NetOp;

@@ -164,7 +164,7 @@ impl NetOp {
                 .enumerate()
                 .for_each(|(u, (zu, hit))| {
                     for &j in cache.index.get(&hashes[u]).into_iter().flatten() {
-                        if cache.frames[j * per_frame..(j + 1) * per_frame] == *frame(u) {
+                        if same_bits(&cache.frames[j * per_frame..(j + 1) * per_frame], frame(u)) {
                             zu.copy_from_slice(&cache.z[j * d.hw..(j + 1) * d.hw]);
                             *hit = true;
                             break;
