@@ -242,6 +242,36 @@ fn shared_frames_give_the_reference_result_in_both_modes() {
     }
 }
 
+#[test]
+fn batch_one_matches_the_reference_and_one_thread_bit_for_bit() {
+    compare(TrackerNetConfig::default(), 1, false, BnMode::Eval, true);
+    // On two threads a lone sample's convolutions are split by rows: the same sums.
+    let cfg = TrackerNetConfig::default();
+    let f = FastNet::from_state(cfg, &random_state(&cfg, 31)).unwrap();
+    let x = obs(&cfg, 1, false, 32);
+    let many = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let a = many.install(|| f.forward(&x, BnMode::Eval)).unwrap();
+    let b = one.install(|| f.forward(&x, BnMode::Eval)).unwrap();
+    for (name, u, v) in [
+        ("mean", &a.mean, &b.mean),
+        ("value", &a.value, &b.value),
+        ("w", a.w.as_ref().unwrap(), b.w.as_ref().unwrap()),
+    ] {
+        let (u, v) = (vals(u), vals(v));
+        assert!(
+            u.iter().zip(&v).all(|(p, q)| p.to_bits() == q.to_bits()),
+            "{name} differs between one and two threads"
+        );
+    }
+}
+
 fn small() -> TrackerNetConfig {
     TrackerNetConfig {
         image_size: 32,

@@ -54,6 +54,17 @@ impl Region {
         let end = segs.iter().map(|s| s.at + s.len).max().unwrap_or(0);
         Self { segs, src_end, end }
     }
+
+    /// Rows `y0..y1` of a `rows x cols` window of row stride `src_rs` in `src`, compact
+    /// (row stride `cols`, from 0): one band of a window split between threads.
+    pub fn band(y0: usize, y1: usize, cols: usize, src_rs: usize) -> Self {
+        let mut r = Self::new(y1 - y0, cols, cols, src_rs);
+        for s in &mut r.segs {
+            s.src += y0 * src_rs;
+        }
+        r.src_end += y0 * src_rs;
+        r
+    }
 }
 
 fn check(src: &[f32], offs: &[usize], reg: &Region) {

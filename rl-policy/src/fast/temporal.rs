@@ -139,6 +139,11 @@ pub(crate) struct TemporalScratch {
     /// output window (`nw x nw` of a row stride `n4a` input).
     offs4b: Vec<usize>,
     reg4b: rows::Region,
+    /// Conv4a's and Conv4b's output windows in two bands of rows, and a buffer per band:
+    /// one sample's convolutions split over two threads.
+    bands4a: [rows::Region; 2],
+    bands4b: [rows::Region; 2],
+    band_out: [Vec<f32>; 2],
     // Per chunk of samples.
     dm: Vec<f32>,
     d1: Vec<f32>,
@@ -178,6 +183,15 @@ impl TemporalScratch {
                 .map(|r| (r / k2) * na + (r % k2 / d.k) * d.n4a + r % d.k)
                 .collect(),
             reg4b: rows::Region::new(d.nw, d.nw, d.nw, d.n4a),
+            bands4a: [
+                rows::Region::band(0, d.n4a / 2, d.n4a, pw),
+                rows::Region::band(d.n4a / 2, d.n4a, d.n4a, pw),
+            ],
+            bands4b: [
+                rows::Region::band(0, d.nw / 2, d.nw, d.n4a),
+                rows::Region::band(d.nw / 2, d.nw, d.nw, d.n4a),
+            ],
+            band_out: [0, 1].map(|_| vec![0.0; (d.tc * na).max(d.wc * d.nw * d.nw)]),
             dm: vec![0.0; chunk * d.a],
             d1: vec![0.0; chunk * d.h1],
             d0: vec![0.0; chunk * d.h0],
@@ -446,6 +460,37 @@ fn linear(y: &mut [f32], x: &[f32], w: &[f32], b: &[f32], s: usize, inp: usize, 
     }
 }
 
+/// [`rows::fwd_t`] over two bands of the output window's rows on two threads, each into
+/// its buffer, then into `out` (`m x ldo`); false where that kernel does not run.
+#[allow(clippy::too_many_arguments)]
+fn fwd_t_bands(
+    out: &mut [f32],
+    ldo: usize,
+    wt: &[f32],
+    m: usize,
+    src: &[f32],
+    offs: &[usize],
+    bands: &[rows::Region; 2],
+    bias: &[f32],
+    outs: &mut [Vec<f32>; 2],
+) -> bool {
+    let [o0, o1] = outs;
+    let n0 = bands[0].end;
+    let n1 = bands[1].end;
+    let (r0, r1) = rayon::join(
+        || rows::fwd_t(o0, n0, wt, m, src, offs, &bands[0], bias),
+        || rows::fwd_t(o1, n1, wt, m, src, offs, &bands[1], bias),
+    );
+    if !(r0 && r1) {
+        return false;
+    }
+    for (c, row) in out.chunks_exact_mut(ldo).take(m).enumerate() {
+        row[..n0].copy_from_slice(&o0[c * n0..(c + 1) * n0]);
+        row[n0..n0 + n1].copy_from_slice(&o1[c * n1..(c + 1) * n1]);
+    }
+    true
+}
+
 /// Forward pass for samples `s0..s0 + count` of the batch; `z(s, k)` is frame `k` of
 /// sample `s`'s segmentation logits. Fills `acts` for those samples.
 #[inline(always)]
@@ -460,11 +505,17 @@ fn forward_imp(
 ) {
     let na = d.n4a * d.n4a;
     let k2 = d.k * d.k;
+    // A lone sample (batch-1 inference) has its two convolutions split by rows over two
+    // threads; each output is the same sum either way.
+    let split = count == 1 && rayon::current_num_threads() > 1;
     for i in 0..count {
         to_planes(d, z, s0 + i, &mut sc.planes);
         let a4 = &mut acts.a4[i * d.tc * na..(i + 1) * d.tc * na];
         let (planes, offs, reg) = (&sc.planes, &sc.offs4a, &sc.reg4a);
-        if !rows::fwd_t(a4, na, &p.w4a_t, d.tc, planes, offs, reg, p.b4a) {
+        let (bands, outs) = (&sc.bands4a, &mut sc.band_out);
+        let done = (split && fwd_t_bands(a4, na, &p.w4a_t, d.tc, planes, offs, bands, p.b4a, outs))
+            || rows::fwd_t(a4, na, &p.w4a_t, d.tc, planes, offs, reg, p.b4a);
+        if !done {
             let wa = &p.w4a_eff;
             rows::fwd(
                 a4,
@@ -486,7 +537,11 @@ fn forward_imp(
         sc.pad[d.tc * na..].fill(0.0);
         let w = &mut acts.w[i * d.flat_w..(i + 1) * d.flat_w];
         let (nwn, reg) = (d.nw * d.nw, &sc.reg4b);
-        if !rows::fwd_t(w, nwn, &p.w4b_t, d.wc, &sc.pad, &sc.offs4b, reg, p.b4b) {
+        let (bands, outs) = (&sc.bands4b, &mut sc.band_out);
+        let (pad, offs) = (&sc.pad, &sc.offs4b);
+        let done = (split && fwd_t_bands(w, nwn, &p.w4b_t, d.wc, pad, offs, bands, p.b4b, outs))
+            || rows::fwd_t(w, nwn, &p.w4b_t, d.wc, pad, offs, reg, p.b4b);
+        if !done {
             rows::fwd(
                 w,
                 nwn,
