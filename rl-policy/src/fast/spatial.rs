@@ -666,29 +666,72 @@ fn backward_imp(
         let blk_x = &mut rest[ch * hw..(ch + 1) * hw];
         const L: usize = 16;
         let (mut sg, mut sgx) = ([0f32; L], [0f32; L]);
-        // Lane l of the sums takes positions l, l + 16, ... (full blocks in fixed lanes,
-        // so the loop vectorises; the tail in the same lanes).
-        macro_rules! step {
-            ($i:expr, $l:expr) => {{
-                let (i, l) = ($i, $l);
-                let r = pre[i].max(0.0);
-                let xhat = (r - mu) * inv;
-                sg[l] += g[i];
-                sgx[l] += g[i] * xhat;
-                let mask = if pre[i] > 0.0 { 1.0 } else { 0.0 };
-                g[i] *= mask;
-                blk_m[i] = mask;
-                blk_x[i] = mask * xhat;
-            }};
+        // Lane l of the sums takes positions l, l + 16, ... (full blocks in fixed lanes;
+        // the tail in the same lanes). Each block is read into registers before anything
+        // is stored, so the loop vectorises although LLVM cannot tell the four buffers
+        // apart.
+        #[inline(always)]
+        #[allow(clippy::too_many_arguments)]
+        fn block<const B: usize>(
+            pre: &[f32],
+            g: &mut [f32],
+            blk_m: &mut [f32],
+            blk_x: &mut [f32],
+            mu: f32,
+            inv: f32,
+            sg: &mut [f32; 16],
+            sgx: &mut [f32; 16],
+        ) {
+            let mut pv = [0f32; B];
+            let mut gv = [0f32; B];
+            pv.copy_from_slice(&pre[..B]);
+            gv.copy_from_slice(&g[..B]);
+            let (mut go, mut mo, mut xo) = ([0f32; B], [0f32; B], [0f32; B]);
+            for l in 0..B {
+                let xhat = (pv[l].max(0.0) - mu) * inv;
+                sg[l] += gv[l];
+                sgx[l] += gv[l] * xhat;
+                let mask = if pv[l] > 0.0 { 1.0 } else { 0.0 };
+                go[l] = gv[l] * mask;
+                mo[l] = mask;
+                xo[l] = mask * xhat;
+            }
+            g[..B].copy_from_slice(&go);
+            blk_m[..B].copy_from_slice(&mo);
+            blk_x[..B].copy_from_slice(&xo);
         }
         let full = hw / L * L;
         for i0 in (0..full).step_by(L) {
-            for l in 0..L {
-                step!(i0 + l, l);
-            }
+            let r = i0..i0 + L;
+            let (bm, bx) = (&mut blk_m[r.clone()], &mut blk_x[r.clone()]);
+            block::<L>(
+                &pre[r.clone()],
+                &mut g[r],
+                bm,
+                bx,
+                mu,
+                inv,
+                &mut sg,
+                &mut sgx,
+            );
         }
-        for (l, i) in (full..hw).enumerate() {
-            step!(i, l);
+        for i in full..hw {
+            // The tail, one value at a time, in lanes 0, 1, ...
+            let (mut one, mut onex) = ([0f32; L], [0f32; L]);
+            let r = i..i + 1;
+            let (bm, bx) = (&mut blk_m[r.clone()], &mut blk_x[r.clone()]);
+            block::<1>(
+                &pre[r.clone()],
+                &mut g[r],
+                bm,
+                bx,
+                mu,
+                inv,
+                &mut one,
+                &mut onex,
+            );
+            sg[i - full] += one[0];
+            sgx[i - full] += onex[0];
         }
         let (sg, sgx) = (sg.iter().sum::<f32>(), sgx.iter().sum::<f32>());
         acc.dbeta[ch] += sg;
