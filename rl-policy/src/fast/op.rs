@@ -174,7 +174,7 @@ impl NetOp {
         }
         // The frames the cache did not hold, in chunks of fewer frames when there are few, so
         // a batch-1 call spreads over the cores (a frame's Z does not depend on the chunking);
-        // a single frame is encoded on the calling thread.
+        // a single frame is encoded on the calling thread, none takes no worker.
         let mut todo: Vec<(usize, &mut [f32])> = z
             .chunks_mut(d.hw)
             .enumerate()
@@ -188,7 +188,7 @@ impl NetOp {
             }
             e.give_back(w);
         };
-        if todo.len() <= 1 {
+        if todo.len() == 1 {
             encode(&mut todo);
         } else {
             let fc = FRAME_CHUNK

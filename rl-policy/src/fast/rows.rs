@@ -793,51 +793,12 @@ mod avx2 {
         _mm_cvtss_f32(s)
     }
 
-    /// [`dot_block`] on a region of full 16-wide segments only: no lane masks, and the
-    /// taps' windows loaded before the rows, so that the `MR x NB` accumulators, `NB`
-    /// windows and one row fit the 16 registers (no spills). The same multiply-adds in
-    /// the same order, so the same bits.
+    /// `MR` rows x `NB` taps of [`dot`]; `FULL`: every segment is 16 long, so no lane
+    /// masks. The taps' windows are loaded before the rows, so that the `MR x NB`
+    /// accumulators, `NB` windows and one row fit the 16 registers (no spills).
     #[target_feature(enable = "avx2,fma")]
     #[allow(clippy::too_many_arguments)]
-    unsafe fn dot_block_full<const MR: usize, const NB: usize>(
-        dst: *mut f32,
-        ldd: usize,
-        a: *const f32,
-        lda: usize,
-        src: *const f32,
-        offs: &[usize],
-        segs: &[Seg],
-        scale: f32,
-        accumulate: bool,
-    ) {
-        let mut acc = [[_mm256_setzero_ps(); NB]; MR];
-        let o: [usize; NB] = std::array::from_fn(|s| offs[s]);
-        for sg in segs {
-            for h in 0..2 {
-                // SAFETY: full segments; rows and offsets bounded by the caller.
-                let b: [__m256; NB] = std::array::from_fn(|s| unsafe {
-                    _mm256_loadu_ps(src.add(o[s] + sg.src + 8 * h))
-                });
-                for i in 0..MR {
-                    let av = unsafe { _mm256_loadu_ps(a.add(i * lda + sg.at + 8 * h)) };
-                    for s in 0..NB {
-                        acc[i][s] = _mm256_fmadd_ps(av, b[s], acc[i][s]);
-                    }
-                }
-            }
-        }
-        for i in 0..MR {
-            for s in 0..NB {
-                let v = scale * hsum(acc[i][s]);
-                let d = unsafe { &mut *dst.add(i * ldd + s) };
-                *d = if accumulate { *d + v } else { v };
-            }
-        }
-    }
-
-    #[target_feature(enable = "avx2,fma")]
-    #[allow(clippy::too_many_arguments)]
-    unsafe fn dot_block<const MR: usize, const NB: usize>(
+    unsafe fn dot_block<const MR: usize, const NB: usize, const FULL: bool>(
         dst: *mut f32,
         ldd: usize,
         a: *const f32,
@@ -853,11 +814,11 @@ mod avx2 {
         for sg in segs {
             let mk = masks(sg.len);
             for h in 0..2 {
-                if sg.len <= 8 * h {
+                if !FULL && sg.len <= 8 * h {
                     break;
                 }
                 // A full half loads without its mask (a masked load costs more).
-                let full = sg.len >= 8 * (h + 1);
+                let full = FULL || sg.len >= 8 * (h + 1);
                 // SAFETY: masked lanes only (a full half has none masked); rows and offsets
                 // bounded by the caller.
                 let ld = |p: *const f32| unsafe {
@@ -919,16 +880,16 @@ mod avx2 {
                     macro_rules! go {
                         ($mr:literal) => {
                             match nb {
-                                3 if full => dot_block_full::<$mr, 3>(
+                                3 if full => dot_block::<$mr, 3, true>(
                                     d, ldd, ap, lda, s, o, segs, scale, accumulate,
                                 ),
-                                3 => dot_block::<$mr, 3>(
+                                3 => dot_block::<$mr, 3, false>(
                                     d, ldd, ap, lda, s, o, segs, scale, accumulate,
                                 ),
-                                2 => dot_block::<$mr, 2>(
+                                2 => dot_block::<$mr, 2, false>(
                                     d, ldd, ap, lda, s, o, segs, scale, accumulate,
                                 ),
-                                _ => dot_block::<$mr, 1>(
+                                _ => dot_block::<$mr, 1, false>(
                                     d, ldd, ap, lda, s, o, segs, scale, accumulate,
                                 ),
                             }

@@ -679,8 +679,8 @@ fn backward_imp(
             blk_x: &mut [f32],
             mu: f32,
             inv: f32,
-            sg: &mut [f32; 16],
-            sgx: &mut [f32; 16],
+            sg: &mut [f32; B],
+            sgx: &mut [f32; B],
         ) {
             let mut pv = [0f32; B];
             let mut gv = [0f32; B];
@@ -717,21 +717,11 @@ fn backward_imp(
         }
         for i in full..hw {
             // The tail, one value at a time, in lanes 0, 1, ...
-            let (mut one, mut onex) = ([0f32; L], [0f32; L]);
-            let r = i..i + 1;
+            let (r, l) = (i..i + 1, i - full..i - full + 1);
             let (bm, bx) = (&mut blk_m[r.clone()], &mut blk_x[r.clone()]);
-            block::<1>(
-                &pre[r.clone()],
-                &mut g[r],
-                bm,
-                bx,
-                mu,
-                inv,
-                &mut one,
-                &mut onex,
-            );
-            sg[i - full] += one[0];
-            sgx[i - full] += onex[0];
+            let sg1: &mut [f32; 1] = (&mut sg[l.clone()]).try_into().expect("one lane");
+            let sgx1: &mut [f32; 1] = (&mut sgx[l]).try_into().expect("one lane");
+            block::<1>(&pre[r.clone()], &mut g[r], bm, bx, mu, inv, sg1, sgx1);
         }
         let (sg, sgx) = (sg.iter().sum::<f32>(), sgx.iter().sum::<f32>());
         acc.dbeta[ch] += sg;
