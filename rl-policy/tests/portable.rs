@@ -21,7 +21,9 @@ fn the_portable_kernels_give_the_reference_outputs_and_gradients() {
     let r0 = TrackerNet::new(cfg, 3, &Device::Cpu).unwrap();
     // Non-zero biases and statistics, so that every term is exercised.
     let mut rng = ChaCha8Rng::seed_from_u64(1);
-    let mut state: HashMap<String, Tensor> = r0.state_tensors().into_iter().collect();
+    // A BTreeMap: the random draws go to the tensors in name order, so every run of the
+    // test sees the same network (a HashMap's order changes from process to process).
+    let mut state: BTreeMap<String, Tensor> = r0.state_tensors().into_iter().collect();
     for (name, t) in state.iter_mut() {
         if name.ends_with(".bias") || name == RUNNING_MEAN {
             let n = t.elem_count();
@@ -40,7 +42,8 @@ fn the_portable_kernels_give_the_reference_outputs_and_gradients() {
         &Device::Cpu,
     )
     .unwrap();
-    let f = FastNet::from_state(cfg, &state).unwrap();
+    let f =
+        FastNet::from_state(cfg, &state.clone().into_iter().collect::<HashMap<_, _>>()).unwrap();
     let x: Vec<f32> = (0..3 * 3 * 3 * 64 * 64)
         .map(|_| rng.random::<f32>())
         .collect();
