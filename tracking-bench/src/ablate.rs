@@ -278,8 +278,11 @@ pub struct SettingResult {
     pub name: String,
     /// Its panel.
     pub group: Group,
-    /// Seeds with logs.
+    /// Seeds whose runs reached the budget (their logs hold its last checkpoint).
     pub seeds: Vec<u64>,
+    /// Seeds whose logs stop before the budget (a run still training or cut off), with
+    /// the last iteration they reached; left out of every curve and table row.
+    pub unfinished: Vec<(u64, usize)>,
     /// Evaluation at the checkpoints every seed reached.
     pub curve: Vec<CurvePoint>,
     /// Training episode length per iteration (mean over seeds, min, max) with env steps.
@@ -307,8 +310,14 @@ fn mean_min_max(v: &[f64]) -> (f64, f64, f64) {
     (mean, lo, hi)
 }
 
-/// Reads every setting's logs under `logs` (settings without logs are left out).
-pub fn read_results(logs: &Path, settings: &[Setting]) -> Result<Vec<SettingResult>> {
+/// Reads every setting's logs under `logs`: the runs whose evaluation reached
+/// `iterations` (the budget) are aggregated, shorter ones are listed as unfinished, and
+/// settings with no logs are left out.
+pub fn read_results(
+    logs: &Path,
+    settings: &[Setting],
+    iterations: usize,
+) -> Result<Vec<SettingResult>> {
     let mut out = Vec::new();
     for s in settings {
         let dir = logs.join(s.name);
@@ -326,10 +335,13 @@ pub fn read_results(logs: &Path, settings: &[Setting]) -> Result<Vec<SettingResu
         let mut evals: Vec<Vec<EvalRow>> = Vec::new();
         let mut metrics: Vec<Vec<IterationMetrics>> = Vec::new();
         let mut kept = Vec::new();
+        let mut unfinished = Vec::new();
         for &seed in &seeds {
             let d = log_dir(logs, s.name, seed);
             let rows = read_csv(&d.join("eval.csv"))?;
-            if rows.is_empty() {
+            if !rows.iter().any(|r| r.iteration == iterations) {
+                let reached = rows.iter().map(|r| r.iteration).max().unwrap_or(0);
+                unfinished.push((seed, reached));
                 continue;
             }
             kept.push(seed);
@@ -337,12 +349,16 @@ pub fn read_results(logs: &Path, settings: &[Setting]) -> Result<Vec<SettingResu
             metrics
                 .push(ppo_aux::metrics::read_jsonl(&d.join("metrics.jsonl")).unwrap_or_default());
         }
-        if kept.is_empty() {
+        if kept.is_empty() && unfinished.is_empty() {
             continue;
         }
-        let mut its: Vec<usize> = evals[0].iter().map(|r| r.iteration).collect();
+        let mut its: Vec<usize> = evals
+            .first()
+            .map(|e| e.iter().map(|r| r.iteration).collect())
+            .unwrap_or_default();
         its.sort_unstable();
         its.dedup();
+        its.retain(|&it| it <= iterations);
         its.retain(|it| evals.iter().all(|e| e.iter().any(|r| r.iteration == *it)));
         let curve = its
             .iter()
@@ -379,6 +395,7 @@ pub fn read_results(logs: &Path, settings: &[Setting]) -> Result<Vec<SettingResu
             name: s.name.to_string(),
             group: s.group,
             seeds: kept,
+            unfinished,
             curve,
             training,
         });
@@ -420,6 +437,20 @@ pub fn markdown(results: &[SettingResult]) -> String {
             fmt3(b.steps, false),
             b.iteration,
             fmt3(b.completion, true),
+        ));
+    }
+    let pending: Vec<String> = results
+        .iter()
+        .flat_map(|r| {
+            r.unfinished
+                .iter()
+                .map(move |(seed, it)| format!("{} s{seed} (iteration {it})", r.name))
+        })
+        .collect();
+    if !pending.is_empty() {
+        s.push_str(&format!(
+            "\nUnfinished runs, left out: {}.\n",
+            pending.join(", ")
         ));
     }
     s
@@ -497,6 +528,7 @@ pub fn plot(results: &[SettingResult], path: &Path) -> Result<()> {
         let g = groups[col];
         let members: Vec<&SettingResult> = results
             .iter()
+            .filter(|r| !r.seeds.is_empty())
             .filter(|r| r.group == g || (g == Group::Deviation && r.name == "hier-both"))
             .collect();
         let series: Vec<Series> = members
@@ -580,8 +612,12 @@ pub fn plot(results: &[SettingResult], path: &Path) -> Result<()> {
 
 /// Writes `ablate.md`, `ablate.csv` and `ablate.png` into `logs` from its logs and returns
 /// the results.
-pub fn write_report(logs: &Path, settings: &[Setting]) -> Result<Vec<SettingResult>> {
-    let results = read_results(logs, settings)?;
+pub fn write_report(
+    logs: &Path,
+    settings: &[Setting],
+    iterations: usize,
+) -> Result<Vec<SettingResult>> {
+    let results = read_results(logs, settings, iterations)?;
     std::fs::create_dir_all(logs).map_err(|x| io_err(logs, x))?;
     let md = logs.join("ablate.md");
     std::fs::write(&md, markdown(&results)).map_err(|x| io_err(&md, x))?;
@@ -648,6 +684,51 @@ mod tests {
         assert_eq!(c.ppo.chunk_len, 1);
         let names: std::collections::HashSet<_> = all.iter().map(|s| s.name).collect();
         assert_eq!(names.len(), all.len());
+    }
+
+    fn write_eval(logs: &Path, setting: &str, seed: u64, steps: &[(usize, f64)]) {
+        let d = log_dir(logs, setting, seed);
+        std::fs::create_dir_all(&d).expect("log dir");
+        let mut text = format!("{}\n", crate::eval::CSV_HEADER);
+        for &(it, mean) in steps {
+            text.push_str(&format!(
+                "c{it}.safetensors,{it},{},{}.0,eval-25m,validation,11000,20,0.0000,0.0000,0.1611,{mean:.2},1.00,1.0,0,20,0,0,0\n",
+                it * 4096,
+                it * 60
+            ));
+        }
+        std::fs::write(d.join("eval.csv"), text).expect("eval.csv");
+    }
+
+    #[test]
+    fn unfinished_runs_are_listed_and_left_out_of_the_table() {
+        let logs = std::env::temp_dir().join(format!("ablate-unfinished-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&logs);
+        write_eval(&logs, "hier-both", 1, &[(5, 100.0), (10, 200.0)]);
+        write_eval(&logs, "hier-both", 2, &[(5, 900.0)]);
+        write_eval(&logs, "hier-seg", 1, &[(5, 50.0), (10, 150.0)]);
+        write_eval(&logs, "hier-seg", 2, &[(5, 60.0), (10, 170.0)]);
+        write_eval(&logs, "hier-dep", 1, &[(5, 5000.0)]);
+        let r = read_results(&logs, &settings(), 10).expect("read");
+        let both = r.iter().find(|x| x.name == "hier-both").expect("hier-both");
+        assert_eq!(both.seeds, vec![1]);
+        assert_eq!(both.unfinished, vec![(2, 5)]);
+        assert_eq!(both.curve.len(), 2);
+        assert_eq!(both.last().expect("last").steps, (200.0, 200.0, 200.0));
+        let seg = r.iter().find(|x| x.name == "hier-seg").expect("hier-seg");
+        assert_eq!(seg.last().expect("last").steps, (160.0, 150.0, 170.0));
+        let dep = r.iter().find(|x| x.name == "hier-dep").expect("hier-dep");
+        assert!(dep.seeds.is_empty() && dep.curve.is_empty());
+        assert_eq!(best_setting(&r).expect("best").name, "hier-both");
+        let md = markdown(&r);
+        assert!(!md.contains("| hier-dep |"), "{md}");
+        assert!(
+            md.contains(
+                "Unfinished runs, left out: hier-both s2 (iteration 5), hier-dep s1 (iteration 5)."
+            ),
+            "{md}"
+        );
+        let _ = std::fs::remove_dir_all(&logs);
     }
 
     #[test]

@@ -49,9 +49,12 @@ fn ablate_command(
             })
             .collect::<anyhow::Result<_>>()?
     };
+    if iterations == 0 {
+        bail!("--iterations must be positive");
+    }
     if !plot_only {
-        if iterations == 0 || episodes == 0 || seeds.is_empty() {
-            bail!("--iterations, --episodes and --seeds must be positive");
+        if episodes == 0 || seeds.is_empty() {
+            bail!("--episodes and --seeds must be positive");
         }
         let base = TrainConfig::from_path(config)?;
         let train_sc = base.load_scenario()?;
@@ -87,13 +90,13 @@ fn ablate_command(
                         start.elapsed().as_secs_f64() / 60.0
                     )
                 });
-                write_report(logs, &all)?;
+                write_report(logs, &all, iterations)?;
             }
             pb.inc(1);
         }
         pb.finish_and_clear();
     }
-    let results = write_report(logs, &all)?;
+    let results = write_report(logs, &all, iterations)?;
     print!("{}", tracking_bench::ablate::markdown(&results));
     println!("figures: {}", logs.join("ablate.png").display());
     let runs_n: usize = results.iter().map(|r| r.seeds.len()).sum();
@@ -118,7 +121,9 @@ pub struct Args {
     /// seed before any second seed).
     #[arg(long, value_delimiter = ',', default_value = "1,2")]
     pub seeds: Vec<u64>,
-    /// Iterations per run: the first iterations of the base recipe's schedule.
+    /// Iterations per run: the first iterations of the base recipe's schedule. With
+    /// `--plot-only`, the budget a run's logs must reach to count (shorter runs are
+    /// listed as unfinished and left out).
     #[arg(long, default_value_t = 20)]
     pub iterations: usize,
     /// Validation episodes per checkpoint.
