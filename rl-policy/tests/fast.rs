@@ -152,6 +152,24 @@ fn compare_seeded(
     share: bool,
     seed: u64,
 ) {
+    let x = obs(&cfg, b, consecutive, seed + 4);
+    let tag = format!("b={b} consecutive={consecutive} {mode:?} share={share}");
+    compare_on(cfg, &x, mode, share, seed, &tag);
+}
+
+/// Consecutive steps of one stream with the samples in a shuffled order, as a plain
+/// minibatch shuffle draws them: every frame but the stream's ends occurs in up to `f`
+/// samples, none of them neighbours.
+fn obs_shuffled(cfg: &TrackerNetConfig, b: usize, seed: u64) -> Tensor {
+    use rand::seq::SliceRandom;
+    let x = obs(cfg, b, true, seed);
+    let mut order: Vec<u32> = (0..b as u32).collect();
+    order.shuffle(&mut ChaCha8Rng::seed_from_u64(seed + 1));
+    let idx = Tensor::from_vec(order, b, &Device::Cpu).unwrap();
+    x.index_select(&idx, 0).unwrap()
+}
+
+fn compare_on(cfg: TrackerNetConfig, x: &Tensor, mode: BnMode, share: bool, seed: u64, tag: &str) {
     let state = random_state(&cfg, seed);
     let r = reference(cfg, &state);
     let f = FastNet::from_state(cfg, &state).unwrap();
@@ -159,10 +177,8 @@ fn compare_seeded(
         share_frames: share,
         cache_frames: false,
     });
-    let x = obs(&cfg, b, consecutive, seed + 4);
-    let ro = r.forward(&x, mode).unwrap();
-    let fo = f.forward(&x, mode).unwrap();
-    let tag = format!("b={b} consecutive={consecutive} {mode:?} share={share}");
+    let ro = r.forward(x, mode).unwrap();
+    let fo = f.forward(x, mode).unwrap();
     for (name, a, e) in [
         ("mean", &fo.mean, &ro.mean),
         ("value", &fo.value, &ro.value),
@@ -239,6 +255,24 @@ fn shared_frames_give_the_reference_result_in_both_modes() {
     for mode in [BnMode::Eval, BnMode::Train] {
         compare(TrackerNetConfig::default(), 6, true, mode, true);
         compare(TrackerNetConfig::default(), 6, true, mode, false);
+    }
+}
+
+#[test]
+fn frames_shared_across_a_shuffled_minibatch_give_the_reference_result() {
+    let cfg = TrackerNetConfig::default();
+    let x = obs_shuffled(&cfg, 9, 21);
+    for mode in [BnMode::Eval, BnMode::Train] {
+        for share in [true, false] {
+            compare_on(
+                cfg,
+                &x,
+                mode,
+                share,
+                7,
+                &format!("shuffled {mode:?} share={share}"),
+            );
+        }
     }
 }
 

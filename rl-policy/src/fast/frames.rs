@@ -13,46 +13,160 @@ pub(super) struct Frames {
     pub(super) occ: Vec<usize>,
     /// Occurrences of each distinct frame.
     pub(super) mult: Vec<u32>,
+    /// [`frame_hash`] of each distinct frame when sharing is on (empty when off).
+    pub(super) hash: Vec<u64>,
 }
 
-pub(super) fn dedupe(obs: &[f32], b: usize, f: usize, per_frame: usize, share: bool) -> Frames {
+/// Groups the batch's frames when `share` is on, the distinct frames in order of first
+/// occurrence: frame k of a sample that is frame k + 1 of the one before (consecutive
+/// steps) or frame k - 1 of its own stack (a reset stack repeats its first frame) is found
+/// by a direct compare; with `by_content`, every other frame is hashed and grouped too, so
+/// samples anywhere in a shuffled minibatch share their common frames. Off, every frame is
+/// its own.
+pub(super) fn dedupe(
+    obs: &[f32],
+    (b, f, per_frame): (usize, usize, usize),
+    share: bool,
+    by_content: bool,
+) -> Frames {
     let frame = |i: usize| &obs[i * per_frame..(i + 1) * per_frame];
-    let mut unique = Vec::with_capacity(b * f);
-    let mut occ = Vec::with_capacity(b * f);
-    let mut mult = Vec::with_capacity(b * f);
-    for s in 0..b {
-        for k in 0..f {
-            let i = s * f + k;
-            let mut found = None;
-            if share {
-                // Consecutive steps: frame k of this sample is frame k + 1 of the last one;
-                // a reset stack repeats its first frame.
-                let mut cands = [None, None];
-                if s > 0 && k + 1 < f {
-                    cands[0] = Some(i - f + 1);
+    let same = |i: usize, j: usize| same_bits(frame(i), frame(j));
+    let n = b * f;
+    let mut unique = Vec::with_capacity(n);
+    let mut occ = Vec::with_capacity(n);
+    let mut mult = Vec::with_capacity(n);
+    let mut hash = Vec::with_capacity(if by_content { n } else { 0 });
+    if !share {
+        for i in 0..n {
+            occ.push(i);
+            unique.push(i);
+            mult.push(1);
+        }
+        return Frames {
+            unique,
+            occ,
+            mult,
+            hash,
+        };
+    }
+    // The usual cases first, by direct compares; with `by_content` the other frames are
+    // hashed (on the pool) and grouped, every hash hit confirmed bit for bit.
+    let prev: Vec<Option<usize>> = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            let (s, k) = (i / f, i % f);
+            let last = (s > 0 && k + 1 < f).then(|| i - f + 1);
+            let own = (k > 0).then(|| i - 1);
+            [last, own].into_iter().flatten().find(|&j| same(i, j))
+        })
+        .collect();
+    let hashes: Vec<u64> = if by_content {
+        (0..n)
+            .into_par_iter()
+            .map(|i| {
+                if prev[i].is_some() {
+                    0
+                } else {
+                    frame_hash(frame(i))
                 }
-                if k > 0 {
-                    cands[1] = Some(i - 1);
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
+    let mut seen: HashMap<u64, Vec<usize>> = HashMap::new();
+    for i in 0..n {
+        let found = match prev[i] {
+            Some(j) => Some(occ[j]),
+            None if !by_content => None,
+            None => {
+                let list = seen.entry(hashes[i]).or_default();
+                let hit = list.iter().copied().find(|&u| same(unique[u], i));
+                if hit.is_none() {
+                    list.push(unique.len());
+                    hash.push(hashes[i]);
                 }
-                for j in cands.into_iter().flatten() {
-                    if frame(j) == frame(i) {
-                        found = Some(occ[j]);
-                        break;
-                    }
-                }
+                hit
             }
-            match found {
-                Some(u) => {
-                    occ.push(u);
-                    mult[u] += 1;
-                }
-                None => {
-                    occ.push(unique.len());
-                    unique.push(i);
-                    mult.push(1);
-                }
+        };
+        match found {
+            Some(u) => {
+                occ.push(u);
+                mult[u] += 1;
+            }
+            None => {
+                occ.push(unique.len());
+                unique.push(i);
+                mult.push(1);
             }
         }
     }
-    Frames { unique, occ, mult }
+    Frames {
+        unique,
+        occ,
+        mult,
+        hash,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::dedupe;
+
+    /// `b` samples of `f` frames of `n` values from a stream: sample `s` holds stream
+    /// frames `order[s]..order[s] + f`.
+    fn batch(order: &[usize], f: usize, n: usize) -> Vec<f32> {
+        order
+            .iter()
+            .flat_map(|&s| (s..s + f).flat_map(move |t| (0..n).map(move |j| (t * n + j) as f32)))
+            .collect()
+    }
+
+    fn check(obs: &[f32], (b, f, n): (usize, usize, usize), by: (bool, bool), distinct: usize) {
+        let (share, by_content) = by;
+        let fr = dedupe(obs, (b, f, n), share, by_content);
+        assert_eq!(fr.unique.len(), distinct);
+        assert_eq!(fr.occ.len(), b * f);
+        assert_eq!(fr.mult.iter().sum::<u32>() as usize, b * f);
+        assert_eq!(fr.hash.len(), if by_content { distinct } else { 0 });
+        for (i, &u) in fr.occ.iter().enumerate() {
+            assert_eq!(obs[i * n..][..n], obs[fr.unique[u] * n..][..n]);
+        }
+        for (u, &i) in fr.unique.iter().enumerate() {
+            assert_eq!(fr.occ[i], u, "first occurrences come first");
+        }
+    }
+
+    #[test]
+    fn every_shared_frame_is_found_in_any_sample_order() {
+        let (f, n) = (3, 5);
+        let consecutive: Vec<usize> = (0..8).collect();
+        for by_content in [false, true] {
+            check(
+                &batch(&consecutive, f, n),
+                (8, f, n),
+                (true, by_content),
+                10,
+            );
+        }
+        let shuffled = [5, 0, 6, 7, 2, 1, 4, 3];
+        check(&batch(&shuffled, f, n), (8, f, n), (true, true), 10);
+        // Without hashing, only the neighbours in the batch that are neighbours in the
+        // stream (7 after 6: their two common frames) are found.
+        check(&batch(&shuffled, f, n), (8, f, n), (true, false), 22);
+        // Two samples far apart in the stream share nothing.
+        check(&batch(&[0, 6], f, n), (2, f, n), (true, true), 6);
+        check(&batch(&shuffled, f, n), (8, f, n), (false, false), 24);
+    }
+
+    #[test]
+    fn a_reset_stack_repeats_its_first_frame_once() {
+        let n = 4;
+        let a: Vec<f32> = (0..n).map(|j| j as f32).collect();
+        let c: Vec<f32> = (0..n).map(|j| 10.0 + j as f32).collect();
+        let obs: Vec<f32> = [&a, &a, &c].into_iter().flatten().copied().collect();
+        for by_content in [false, true] {
+            check(&obs, (1, 3, n), (true, by_content), 2);
+        }
+    }
 }

@@ -141,7 +141,9 @@ impl Dims {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct FastOptions {
-    /// Encode each distinct frame of a batch once (consecutive steps share frames).
+    /// Encode each distinct frame of a batch once, weighted by its occurrences: consecutive
+    /// steps share frames, and so do samples anywhere in a shuffled minibatch whose stacks
+    /// overlap (found by content: a hash, every hit confirmed bit for bit).
     pub share_frames: bool,
     /// In evaluation mode, keep the previous call's frames and their Z, so a rollout step
     /// encodes only its new frame.

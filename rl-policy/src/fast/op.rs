@@ -73,7 +73,15 @@ impl NetOp {
         let b = obs.len() / per_obs;
         let options = *lock(&e.options);
         let train = self.mode == BnMode::Train;
-        let frames = dedupe(obs, b, d.f, per_frame, options.share_frames);
+        let use_cache = !train && options.cache_frames;
+        // Hashing every frame pays where frames recur out of order (shuffled minibatches)
+        // and where the rollout cache needs the hashes anyway.
+        let frames = dedupe(
+            obs,
+            (b, d.f, per_frame),
+            options.share_frames,
+            train || use_cache,
+        );
         let nu = frames.unique.len();
         let frame = |u: usize| &obs[frames.unique[u] * per_frame..][..per_frame];
         let mut enc = e.enc_params(flat);
@@ -139,7 +147,6 @@ impl NetOp {
         // Z of every distinct frame: from the rollout cache where it holds the frame.
         let mut z = e.take(nu * d.hw);
         let mut have = vec![false; nu];
-        let use_cache = !train && options.cache_frames;
         let mut hashes = Vec::new();
         if use_cache {
             let mut key: Vec<u32> = flat[e.enc_range.clone()]
@@ -154,10 +161,14 @@ impl NetOp {
                     ..FrameCache::default()
                 };
             }
-            hashes = (0..nu)
-                .into_par_iter()
-                .map(|u| frame_hash(frame(u)))
-                .collect();
+            hashes = if frames.hash.len() == nu {
+                frames.hash.clone()
+            } else {
+                (0..nu)
+                    .into_par_iter()
+                    .map(|u| frame_hash(frame(u)))
+                    .collect()
+            };
             let cache = &*cache;
             z.par_chunks_mut(d.hw)
                 .zip(have.par_iter_mut())

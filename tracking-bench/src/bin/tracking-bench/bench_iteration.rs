@@ -28,6 +28,11 @@ pub struct Args {
     /// Minibatch size (overrides the config's `minibatch_size`).
     #[arg(long)]
     pub minibatch: Option<usize>,
+    /// Encode every frame of every sample (the fast engine's frame sharing off): the work
+    /// a plain implementation does, where frames shared by samples of one minibatch are
+    /// encoded once with it on.
+    #[arg(long)]
+    pub no_share_frames: bool,
 }
 
 /// Runs the command.
@@ -36,6 +41,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         config,
         num_steps,
         minibatch,
+        no_share_frames,
     } = args;
 
     let mut cfg = TrainConfig::from_path(&config)?;
@@ -51,6 +57,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let m = match cfg.engine {
         tracking_bench::train::Engine::Fast => {
             let net = rl_policy::FastNet::new(cfg.network, cfg.ppo.seed)?;
+            net.set_options(rl_policy::FastOptions {
+                share_frames: !no_share_frames,
+                ..rl_policy::FastOptions::default()
+            });
             one_iteration(net, &cfg, &mut env)?
         }
         tracking_bench::train::Engine::Reference => {
