@@ -1,7 +1,8 @@
 #![allow(missing_docs)]
 //! The fast engine: batch-1 inference with and without the rollout frame cache, a batch of
-//! 16 rollout observations, and a training step on 64 samples in runs of 32 steps (the
-//! 640-sample figures, with PyTorch's beside them: `--example bench_fast`).
+//! 16 rollout observations, and a training step on 64 samples in runs of 32 steps and on
+//! 64 consecutive steps in shuffled order (a plain shuffle's overlapping stacks, grouped by
+//! content; the 640-sample figures, with PyTorch's beside them: `--example bench_fast`).
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use rl_policy::train_step::{BenchBatch, adam, bench_step};
@@ -48,6 +49,18 @@ fn training(c: &mut Criterion) {
     g.throughput(Throughput::Elements(64));
     g.bench_function("minibatch_64_runs_of_32", |b| {
         b.iter(|| bench_step(&net, &mut opt, &batch).unwrap())
+    });
+    // The same steps in a fixed shuffled order: no two neighbours in the batch are
+    // neighbours in time, so only the content hash finds the shared frames.
+    let order: Vec<u32> = (0..64u32).map(|i| (i * 37) % 64).collect();
+    let idx = Tensor::from_vec(order, 64, &Device::Cpu).unwrap();
+    let consecutive = BenchBatch::chunked(&cfg, 64, 64, 3, &Device::Cpu).unwrap();
+    let shuffled = BenchBatch {
+        obs: consecutive.obs.index_select(&idx, 0).unwrap(),
+        ..consecutive
+    };
+    g.bench_function("minibatch_64_shuffled_steps", |b| {
+        b.iter(|| bench_step(&net, &mut opt, &shuffled).unwrap())
     });
     g.finish();
 }
