@@ -13,100 +13,78 @@ pub(super) struct Frames {
     pub(super) occ: Vec<usize>,
     /// Occurrences of each distinct frame.
     pub(super) mult: Vec<u32>,
-    /// [`frame_hash`] of each distinct frame when sharing is on (empty when off).
+    /// [`frame_hash`] of each distinct frame when asked for (empty otherwise).
     pub(super) hash: Vec<u64>,
 }
 
 /// Groups the batch's frames when `share` is on, the distinct frames in order of first
 /// occurrence: frame k of a sample that is frame k + 1 of the one before (consecutive
 /// steps) or frame k - 1 of its own stack (a reset stack repeats its first frame) is found
-/// by a direct compare; with `by_content`, every other frame is hashed and grouped too, so
-/// samples anywhere in a shuffled minibatch share their common frames. Off, every frame is
-/// its own.
+/// by a direct compare. With `hash`, every other frame is hashed (on the pool), which
+/// gives the distinct frames' hashes (the rollout cache's keys) and, when sharing, groups
+/// samples anywhere in a shuffled minibatch by their common frames, every hash hit
+/// confirmed bit for bit. Without sharing, every frame is its own.
 pub(super) fn dedupe(
     obs: &[f32],
     (b, f, per_frame): (usize, usize, usize),
     share: bool,
-    by_content: bool,
+    hash: bool,
 ) -> Frames {
     let frame = |i: usize| &obs[i * per_frame..(i + 1) * per_frame];
     let same = |i: usize, j: usize| same_bits(frame(i), frame(j));
     let n = b * f;
-    let mut unique = Vec::with_capacity(n);
-    let mut occ = Vec::with_capacity(n);
-    let mut mult = Vec::with_capacity(n);
-    let mut hash = Vec::with_capacity(if by_content { n } else { 0 });
-    if !share {
-        for i in 0..n {
-            occ.push(i);
-            unique.push(i);
-            mult.push(1);
-        }
-        return Frames {
-            unique,
-            occ,
-            mult,
-            hash,
-        };
-    }
-    // The usual cases first, by direct compares; with `by_content` the other frames are
-    // hashed (on the pool) and grouped, every hash hit confirmed bit for bit.
-    let prev: Vec<Option<usize>> = (0..n)
+    // Per frame: the earlier frame it equals by a direct compare, else its hash.
+    let found: Vec<(Option<usize>, u64)> = (0..n)
         .into_par_iter()
         .map(|i| {
             let (s, k) = (i / f, i % f);
-            let last = (s > 0 && k + 1 < f).then(|| i - f + 1);
-            let own = (k > 0).then(|| i - 1);
-            [last, own].into_iter().flatten().find(|&j| same(i, j))
+            let last = (share && s > 0 && k + 1 < f).then(|| i - f + 1);
+            let own = (share && k > 0).then(|| i - 1);
+            let prev = [last, own].into_iter().flatten().find(|&j| same(i, j));
+            let h = if hash && prev.is_none() {
+                frame_hash(frame(i))
+            } else {
+                0
+            };
+            (prev, h)
         })
         .collect();
-    let hashes: Vec<u64> = if by_content {
-        (0..n)
-            .into_par_iter()
-            .map(|i| {
-                if prev[i].is_some() {
-                    0
-                } else {
-                    frame_hash(frame(i))
-                }
-            })
-            .collect()
-    } else {
-        Vec::new()
+    let mut out = Frames {
+        unique: Vec::with_capacity(n),
+        occ: Vec::with_capacity(n),
+        mult: Vec::with_capacity(n),
+        hash: Vec::with_capacity(if hash { n } else { 0 }),
     };
     let mut seen: HashMap<u64, Vec<usize>> = HashMap::new();
-    for i in 0..n {
-        let found = match prev[i] {
-            Some(j) => Some(occ[j]),
-            None if !by_content => None,
-            None => {
-                let list = seen.entry(hashes[i]).or_default();
-                let hit = list.iter().copied().find(|&u| same(unique[u], i));
+    for (i, &(prev, h)) in found.iter().enumerate() {
+        let hit = match prev {
+            Some(j) => Some(out.occ[j]),
+            None if share && hash => {
+                let list = seen.entry(h).or_default();
+                let hit = list.iter().copied().find(|&u| same(out.unique[u], i));
                 if hit.is_none() {
-                    list.push(unique.len());
-                    hash.push(hashes[i]);
+                    list.push(out.unique.len());
                 }
                 hit
             }
+            None => None,
         };
-        match found {
+        match hit {
             Some(u) => {
-                occ.push(u);
-                mult[u] += 1;
+                out.occ.push(u);
+                out.mult[u] += 1;
             }
             None => {
-                occ.push(unique.len());
-                unique.push(i);
-                mult.push(1);
+                out.occ.push(out.unique.len());
+                out.unique.push(i);
+                out.mult.push(1);
+                if hash {
+                    out.hash.push(h);
+                }
             }
         }
     }
-    Frames {
-        unique,
-        occ,
-        mult,
-        hash,
-    }
+    out
 }
 
 #[cfg(test)]
@@ -125,6 +103,9 @@ mod tests {
     fn check(obs: &[f32], (b, f, n): (usize, usize, usize), by: (bool, bool), distinct: usize) {
         let (share, by_content) = by;
         let fr = dedupe(obs, (b, f, n), share, by_content);
+        for (u, &h) in fr.hash.iter().enumerate() {
+            assert_eq!(h, super::frame_hash(&obs[fr.unique[u] * n..][..n]));
+        }
         assert_eq!(fr.unique.len(), distinct);
         assert_eq!(fr.occ.len(), b * f);
         assert_eq!(fr.mult.iter().sum::<u32>() as usize, b * f);
@@ -157,6 +138,8 @@ mod tests {
         // Two samples far apart in the stream share nothing.
         check(&batch(&[0, 6], f, n), (2, f, n), (true, true), 6);
         check(&batch(&shuffled, f, n), (8, f, n), (false, false), 24);
+        // Hashes without sharing: one per frame (the rollout cache's keys).
+        check(&batch(&shuffled, f, n), (8, f, n), (false, true), 24);
     }
 
     #[test]

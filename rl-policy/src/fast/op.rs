@@ -76,7 +76,7 @@ impl NetOp {
         let use_cache = !train && options.cache_frames;
         // Hashing every frame pays where frames recur out of order (shuffled minibatches)
         // and where the rollout cache needs the hashes anyway.
-        let frames = dedupe(
+        let mut frames = dedupe(
             obs,
             (b, d.f, per_frame),
             options.share_frames,
@@ -161,14 +161,7 @@ impl NetOp {
                     ..FrameCache::default()
                 };
             }
-            hashes = if frames.hash.len() == nu {
-                frames.hash.clone()
-            } else {
-                (0..nu)
-                    .into_par_iter()
-                    .map(|u| frame_hash(frame(u)))
-                    .collect()
-            };
+            hashes = std::mem::take(&mut frames.hash);
             let cache = &*cache;
             z.par_chunks_mut(d.hw)
                 .zip(have.par_iter_mut())
