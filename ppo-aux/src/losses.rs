@@ -1,6 +1,6 @@
 //! The loss terms of Eq. 20 and the diagnostics CleanRL logs, as small functions.
 
-use candle_core::{D, Tensor};
+use candle_core::Tensor;
 
 use crate::error::Result;
 
@@ -41,9 +41,11 @@ pub fn value_loss(
 /// `sigmoid(Z)` against the mask over its pixels, summed over the frames, averaged over
 /// the batch. `logits` and `masks` are `(B, frames, H, W)`.
 pub fn segmentation_loss(logits: &Tensor, masks: &Tensor) -> Result<Tensor> {
-    let per = rl_policy::loss::bce_with_logits(logits, masks)?;
-    let per_frame = per.flatten_from(2)?.mean(D::Minus1)?; // (B, frames)
-    Ok(per_frame.sum(D::Minus1)?.mean_all()?)
+    // Every frame has the same pixel count, so the sum over frames of the per-frame means
+    // is `frames` times the mean over all pixels: one fused pass.
+    let (_, frames, _, _) = logits.dims4()?;
+    let mean = rl_policy::loss::bce_with_logits_mean(logits, masks)?;
+    Ok((mean * frames as f64)?)
 }
 
 /// Motion-in-depth loss of Eq. 19: the mean over W's values of `(log m - w)^2`, the

@@ -1,6 +1,7 @@
 //! Loss terms shared by the training code of this crate and of `ppo-aux`.
 
-use candle_core::Tensor;
+use candle_core::{CpuStorage, CustomOp2, DType, Layout, Shape, Storage, Tensor};
+use rayon::prelude::*;
 
 use crate::error::Result;
 
@@ -11,6 +12,106 @@ pub fn bce_with_logits(logits: &Tensor, targets: &Tensor) -> Result<Tensor> {
     let relu = logits.relu()?;
     let soft = (logits.abs()?.neg()?.exp()? + 1.0)?.log()?;
     Ok(((relu - logits.mul(targets)?)? + soft)?)
+}
+
+/// The mean of [`bce_with_logits`] over every element, as one fused operation on the CPU:
+/// one pass forward, one pass backward (`d/dx = (sigmoid(x) - t) / N`), where the
+/// composed form makes about twenty passes over tensors of the logits' size. It is what
+/// PyTorch's `binary_cross_entropy_with_logits` computes. The targets are labels: no
+/// gradient flows to them. Off the CPU, or in another dtype than f32, it is the composed
+/// form.
+pub fn bce_with_logits_mean(logits: &Tensor, targets: &Tensor) -> Result<Tensor> {
+    if logits.dims() != targets.dims() {
+        return Err(crate::error::Error::Shape {
+            what: "bce_with_logits_mean targets",
+            expected: format!("the logits' shape {:?}", logits.dims()),
+            got: format!("{:?}", targets.dims()),
+        });
+    }
+    let fused = logits.device().is_cpu()
+        && targets.device().is_cpu()
+        && logits.dtype() == DType::F32
+        && targets.dtype() == DType::F32
+        && logits.elem_count() > 0;
+    if !fused {
+        return Ok(bce_with_logits(logits, targets)?.mean_all()?);
+    }
+    let (x, t) = (logits.contiguous()?, targets.contiguous()?);
+    Ok(x.apply_op2(&t, BceMean)?)
+}
+
+/// Values per parallel chunk of the fused loss (fixed, so sums do not depend on the
+/// number of threads).
+const BCE_CHUNK: usize = 1 << 14;
+
+fn sigmoid(x: f32) -> f32 {
+    1.0 / (1.0 + (-x).exp())
+}
+
+fn cpu_slice<'a>(s: &'a CpuStorage, l: &Layout) -> candle_core::Result<&'a [f32]> {
+    match (s, l.contiguous_offsets()) {
+        (CpuStorage::F32(v), Some((a, b))) => Ok(&v[a..b]),
+        _ => candle_core::bail!("bce_with_logits_mean: contiguous f32 inputs expected"),
+    }
+}
+
+/// `(logits, targets) -> mean loss` (a scalar), and its gradient with respect to the logits.
+struct BceMean;
+
+impl CustomOp2 for BceMean {
+    fn name(&self) -> &'static str {
+        "bce-with-logits-mean"
+    }
+
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+    ) -> candle_core::Result<(CpuStorage, Shape)> {
+        let (x, t) = (cpu_slice(s1, l1)?, cpu_slice(s2, l2)?);
+        let sum: f64 = x
+            .par_chunks(BCE_CHUNK)
+            .zip(t.par_chunks(BCE_CHUNK))
+            .map(|(x, t)| {
+                x.iter()
+                    .zip(t)
+                    .map(|(&x, &t)| (x.max(0.0) - x * t + (-x.abs()).exp().ln_1p()) as f64)
+                    .sum::<f64>()
+            })
+            .collect::<Vec<f64>>()
+            .iter()
+            .sum();
+        let mean = (sum / x.len() as f64) as f32;
+        Ok((CpuStorage::F32(vec![mean]), Shape::from(())))
+    }
+
+    fn bwd(
+        &self,
+        logits: &Tensor,
+        targets: &Tensor,
+        _res: &Tensor,
+        grad_res: &Tensor,
+    ) -> candle_core::Result<(Option<Tensor>, Option<Tensor>)> {
+        let g = grad_res.to_dtype(DType::F32)?.to_scalar::<f32>()? / logits.elem_count() as f32;
+        let (xs, xl) = logits.storage_and_layout();
+        let (ts, tl) = targets.storage_and_layout();
+        let (Storage::Cpu(xs), Storage::Cpu(ts)) = (&*xs, &*ts) else {
+            candle_core::bail!("bce_with_logits_mean: CPU tensors expected");
+        };
+        let (x, t) = (cpu_slice(xs, xl)?, cpu_slice(ts, tl)?);
+        let mut dx = vec![0f32; x.len()];
+        dx.par_chunks_mut(BCE_CHUNK)
+            .zip(x.par_chunks(BCE_CHUNK).zip(t.par_chunks(BCE_CHUNK)))
+            .for_each(|(d, (x, t))| {
+                for ((d, &x), &t) in d.iter_mut().zip(x).zip(t) {
+                    *d = g * (sigmoid(x) - t);
+                }
+            });
+        let dx = Tensor::from_vec(dx, logits.shape(), logits.device())?;
+        Ok((Some(dx), None))
+    }
 }
 
 #[cfg(test)]
@@ -40,5 +141,103 @@ mod tests {
                 got[i]
             );
         }
+    }
+
+    /// Random logits (some far out in both tails) and 0/1 or soft targets.
+    fn inputs(n: usize, seed: u64) -> (Vec<f32>, Vec<f32>) {
+        let mut state = seed.wrapping_mul(6364136223846793005).wrapping_add(1);
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let x = (0..n)
+            .map(|i| match i % 7 {
+                0 => (next() - 0.5) * 120.0,
+                _ => (next() - 0.5) * 8.0,
+            })
+            .collect();
+        let t = (0..n)
+            .map(|i| {
+                if i % 5 == 0 {
+                    next()
+                } else {
+                    (next() > 0.7) as u8 as f32
+                }
+            })
+            .collect();
+        (x, t)
+    }
+
+    #[test]
+    fn the_fused_mean_matches_the_composed_form_and_its_gradient() {
+        let d = Device::Cpu;
+        // Over several chunks, with a partial last one.
+        for (n, seed) in [(1usize, 1u64), (37, 2), (3 * BCE_CHUNK + 11, 3)] {
+            let (x, t) = inputs(n, seed);
+            let xv = candle_core::Var::from_slice(&x, (n,), &d).unwrap();
+            let tt = Tensor::from_slice(&t, (n,), &d).unwrap();
+            let fused = bce_with_logits_mean(xv.as_tensor(), &tt).unwrap();
+            let composed = bce_with_logits(xv.as_tensor(), &tt)
+                .unwrap()
+                .mean_all()
+                .unwrap();
+            let (a, b) = (
+                fused.to_scalar::<f32>().unwrap(),
+                composed.to_scalar::<f32>().unwrap(),
+            );
+            assert!((a - b).abs() <= 1e-5 * b.abs().max(1.0), "{n}: {a} vs {b}");
+            let ga: Vec<f32> = (fused * 3.0)
+                .unwrap()
+                .backward()
+                .unwrap()
+                .get(&xv)
+                .unwrap()
+                .to_vec1()
+                .unwrap();
+            let gb: Vec<f32> = (composed * 3.0)
+                .unwrap()
+                .backward()
+                .unwrap()
+                .get(&xv)
+                .unwrap()
+                .to_vec1()
+                .unwrap();
+            for i in 0..n {
+                let tol = 1e-5 * gb[i].abs().max(3.0 / n as f32);
+                assert!(
+                    (ga[i] - gb[i]).abs() <= tol,
+                    "{n} {i}: {} vs {}",
+                    ga[i],
+                    gb[i]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn the_fused_mean_takes_views_and_refuses_mismatched_shapes() {
+        let d = Device::Cpu;
+        let (x, t) = inputs(6 * 10, 4);
+        let x = Tensor::from_slice(&x, (6, 10), &d).unwrap();
+        let t = Tensor::from_slice(&t, (6, 10), &d).unwrap();
+        // A strided view of the logits, as a packed network output gives them.
+        let (xv, tv) = (x.narrow(1, 2, 5).unwrap(), t.narrow(1, 0, 5).unwrap());
+        let a = bce_with_logits_mean(&xv, &tv)
+            .unwrap()
+            .to_scalar::<f32>()
+            .unwrap();
+        let b = bce_with_logits(&xv, &tv)
+            .unwrap()
+            .mean_all()
+            .unwrap()
+            .to_scalar::<f32>()
+            .unwrap();
+        assert!((a - b).abs() < 1e-6, "{a} vs {b}");
+        assert!(matches!(
+            bce_with_logits_mean(&x, &tv),
+            Err(crate::error::Error::Shape { .. })
+        ));
     }
 }

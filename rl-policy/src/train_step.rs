@@ -106,7 +106,7 @@ pub fn bench_step(net: &impl Policy, opt: &mut AdamW, batch: &BenchBatch) -> Res
     let w = out.w.as_ref().ok_or_else(|| missing("W"))?;
     let loss = (mse(&out.mean, &batch.actions)?
         + mse(&out.value, &batch.values)?
-        + crate::loss::bce_with_logits(z, &batch.masks)?.mean_all()?
+        + crate::loss::bce_with_logits_mean(z, &batch.masks)?
         + mse(w, &batch.w)?)?;
     let grads = loss.backward()?;
     opt.step(&grads)?;
