@@ -52,7 +52,7 @@ use crate::policy::{Actor, Policy};
 use engine::{Engine, FrameCache, frame_hash, lock, same_bits};
 use frames::{Frames, dedupe};
 pub use layout::{ParamLayout, ParamSlot};
-use op::NetOp;
+use op::{EncodeOp, HeadOp};
 use spatial::{EncGrads, EncParams, SpatialScratch};
 use temporal::{TActs, TActsChunk, TActsRef, TGrads, TOffsets, TParams, TemporalScratch};
 
@@ -129,9 +129,9 @@ impl Dims {
         }
     }
 
-    /// Values per sample in the op's packed output: mean, value, Z of every frame, W.
-    fn out_width(&self) -> usize {
-        self.a + 1 + self.f * self.hw + self.flat_w
+    /// Values per sample in the heads' packed output: mean, value, W.
+    fn head_width(&self) -> usize {
+        self.a + 1 + self.flat_w
     }
 }
 
@@ -295,12 +295,21 @@ impl Actor for FastNet {
             });
         }
         let obs = obs.to_dtype(DType::F32)?.contiguous()?;
-        let op = NetOp {
-            engine: self.engine.clone(),
-            mode,
-            saved: Mutex::new(None),
-        };
-        let out = obs.apply_op2(self.flat.as_tensor(), op)?;
+        let z = obs.apply_op2(
+            self.flat.as_tensor(),
+            EncodeOp {
+                engine: self.engine.clone(),
+                mode,
+                saved: Mutex::new(None),
+            },
+        )?;
+        let out = z.apply_op2(
+            self.flat.as_tensor(),
+            HeadOp {
+                engine: self.engine.clone(),
+                saved: Mutex::new(None),
+            },
+        )?;
         let mut o = 0;
         let mut take = |n: usize| -> Result<Tensor> {
             let t = out.narrow(1, o, n)?;
@@ -309,7 +318,6 @@ impl Actor for FastNet {
         };
         let mean = take(d.a)?;
         let value = take(1)?.reshape(b)?;
-        let z = take(d.f * d.hw)?.reshape((b, d.f, d.side, d.side))?;
         let wmap = take(d.flat_w)?.reshape((b, d.wc, d.nw, d.nw))?;
         Ok(NetOutput {
             mean,

@@ -1,24 +1,40 @@
-//! The candle custom op `(observations, flat parameters) -> packed outputs` and its
-//! hand-written backward pass.
+//! The two candle custom ops of the engine, each with its hand-written backward pass: the
+//! spatial encoder `(observations, flat parameters) -> Z` and the temporal encoder with the
+//! heads `(Z, flat parameters) -> [mean, value, W]`. Z is a tensor of its own, so the
+//! segmentation loss reads it and its gradient joins the heads' without copies.
 
 #[allow(unused_imports)]
 use super::*;
 
-/// What the forward pass leaves for the backward pass.
-pub(super) struct Saved {
+/// What the encoder's forward pass leaves for its backward pass.
+pub(super) struct EncSaved {
     pub(super) train: bool,
-    pub(super) b: usize,
     pub(super) frames: Frames,
+    /// Z of each distinct frame.
     pub(super) z: Vec<f32>,
     pub(super) enc: EncParams,
+}
+
+/// What the heads' forward pass leaves for their backward pass.
+pub(super) struct HeadSaved {
+    pub(super) b: usize,
+    pub(super) occ: Vec<usize>,
     pub(super) acts: TActs,
 }
 
-/// The custom op: `(obs (B, f, C, H, W), flat params (P)) -> (B, out_width)`.
-pub(super) struct NetOp {
+/// The spatial encoder: `(obs (B, f, C, H, W), flat params (P)) -> Z (B, f, H, W)`, each
+/// distinct frame encoded once (frame sharing, the rollout cache).
+pub(super) struct EncodeOp {
     pub(super) engine: Arc<Engine>,
     pub(super) mode: BnMode,
-    pub(super) saved: Mutex<Option<Saved>>,
+    pub(super) saved: Mutex<Option<EncSaved>>,
+}
+
+/// The temporal encoder and the heads: `(Z (B, f, H, W), flat params (P)) -> (B, a + 1 +
+/// flat_w)`, the mean, the value and W of each sample.
+pub(super) struct HeadOp {
+    pub(super) engine: Arc<Engine>,
+    pub(super) saved: Mutex<Option<HeadSaved>>,
 }
 
 pub(super) fn cpu_f32<'a>(
@@ -61,7 +77,8 @@ pub(super) fn split_acts<'a>(acts: &'a mut TActs, d: &Dims, n: usize) -> Vec<TAc
         .collect()
 }
 
-impl NetOp {
+impl EncodeOp {
+    /// Z of every frame of every sample, `b x f x hw`.
     pub(super) fn run_forward(&self, obs: &[f32], flat: &[f32]) -> candle_core::Result<Vec<f32>> {
         let e = &*self.engine;
         let d = &e.d;
@@ -217,130 +234,50 @@ impl NetOp {
             cache.z.clear();
             cache.z.extend_from_slice(&z);
         }
-        // The temporal encoder and the heads.
-        let mut acts = TActs::with(d, b, &mut |n| e.take(n));
-        let tp = e.tparams(flat);
-        {
-            let zref = temporal::ZSrc {
-                z: &z,
-                occ: &frames.occ,
-            };
-            let per = forward_chunk(b);
-            split_acts(&mut acts, d, per)
-                .into_par_iter()
-                .enumerate()
-                .for_each(|(ci, mut chunk)| {
-                    let mut w = e.worker();
-                    let s0 = ci * per;
-                    let count = per.min(b - s0);
-                    temporal::forward(d, &tp, zref, s0, count, &mut chunk, &mut w.tp);
-                    e.give_back(w);
-                });
-        }
-        // Pack: mean, value, Z per frame, W.
-        let ow = d.out_width();
-        let mut out = vec![0f32; b * ow];
-        out.par_chunks_mut(ow).enumerate().for_each(|(s, row)| {
-            row[..d.a].copy_from_slice(&acts.mean[s * d.a..(s + 1) * d.a]);
-            row[d.a] = acts.value[s];
-            for k in 0..d.f {
-                let u = frames.occ[s * d.f + k];
-                row[d.a + 1 + k * d.hw..d.a + 1 + (k + 1) * d.hw]
-                    .copy_from_slice(&z[u * d.hw..(u + 1) * d.hw]);
-            }
-            row[d.a + 1 + d.f * d.hw..].copy_from_slice(&acts.w[s * d.flat_w..(s + 1) * d.flat_w]);
-        });
-        *lock(&self.saved) = Some(Saved {
+        // Every sample's frames, expanded from the distinct ones.
+        let mut out = vec![0f32; b * d.f * d.hw];
+        out.par_chunks_mut(d.hw)
+            .zip(frames.occ.par_iter())
+            .for_each(|(dst, &u)| dst.copy_from_slice(&z[u * d.hw..(u + 1) * d.hw]));
+        *lock(&self.saved) = Some(EncSaved {
             train,
-            b,
             frames,
             z,
             enc,
-            acts,
         });
         Ok(out)
     }
 
+    /// The parameter gradient (encoder entries; the rest zero) for the gradient `grad_z`
+    /// of every sample's frames' Z.
     pub(super) fn run_backward(
         &self,
         obs: &[f32],
-        flat: &[f32],
-        grad_out: &[f32],
+        grad_z: &[f32],
     ) -> candle_core::Result<Vec<f32>> {
         let e = &*self.engine;
         let d = &e.d;
         let saved = lock(&self.saved)
             .take()
             .ok_or_else(|| candle_core::Error::msg("fast net: backward without a forward pass"))?;
-        let Saved {
+        let EncSaved {
             train,
-            b,
             frames,
             z,
             enc,
-            acts,
         } = saved;
-        let ow = d.out_width();
         let per_frame = d.ci * d.hw;
-        // Upstream gradients, unpacked.
-        let mut gm = e.take(b * d.a);
-        let mut gv = e.take(b);
-        let mut gz = e.take(b * d.f * d.hw);
-        let mut gw = e.take(b * d.flat_w);
-        for (s, row) in grad_out.chunks(ow).enumerate() {
-            gm[s * d.a..(s + 1) * d.a].copy_from_slice(&row[..d.a]);
-            gv[s] = row[d.a];
-            gz[s * d.f * d.hw..(s + 1) * d.f * d.hw]
-                .copy_from_slice(&row[d.a + 1..d.a + 1 + d.f * d.hw]);
-            gw[s * d.flat_w..(s + 1) * d.flat_w].copy_from_slice(&row[d.a + 1 + d.f * d.hw..]);
+        let b = frames.occ.len() / d.f;
+        if grad_z.len() != b * d.f * d.hw {
+            candle_core::bail!("fast net: bad gradient size {}", grad_z.len());
         }
-        let tp = e.tparams(flat);
-        let zref = temporal::ZSrc {
-            z: &z,
-            occ: &frames.occ,
-        };
-        let na = d.tc * d.n4a * d.n4a;
-        let mut dz_samples = e.take(b * d.f * d.hw);
-        let nchunks = b.div_ceil(SAMPLE_CHUNK);
-        let tgrads: Vec<Vec<f32>> = dz_samples
-            .par_chunks_mut(SAMPLE_CHUNK * d.f * d.hw)
-            .enumerate()
-            .map(|(ci, dzc)| {
-                let mut w = e.worker();
-                let mut grad = e.take(e.layout.len);
-                let s0 = ci * SAMPLE_CHUNK;
-                let n = SAMPLE_CHUNK.min(b - s0);
-                let r = |per: usize| s0 * per..(s0 + n) * per;
-                let aref = TActsRef {
-                    a4: &acts.a4[r(na)],
-                    w: &acts.w[r(d.flat_w)],
-                    feat: &acts.feat[r(d.fd)],
-                    h0: &acts.h0[r(d.h0)],
-                    h1: &acts.h1[r(d.h1)],
-                    mean: &acts.mean[r(d.a)],
-                    c1: &acts.c1[r(d.ch)],
-                };
-                let up = TGrads {
-                    mean: &gm[r(d.a)],
-                    value: &gv[r(1)],
-                    w: &gw[r(d.flat_w)],
-                    z: &gz[r(d.f * d.hw)],
-                };
-                temporal::backward(
-                    d, &tp, &e.to, zref, s0, n, &aref, &up, &mut grad, dzc, &mut w.tp,
-                );
-                e.give_back(w);
-                grad
-            })
-            .collect();
-        debug_assert_eq!(tgrads.len(), nchunks);
         // Each distinct frame's gradient of Z, summed over its occurrences.
         let nu = frames.unique.len();
         let mut dzu = e.take(nu * d.hw);
         for (i, &u) in frames.occ.iter().enumerate() {
             for (o, &g) in dzu[u * d.hw..(u + 1) * d.hw]
                 .iter_mut()
-                .zip(&dz_samples[i * d.hw..(i + 1) * d.hw])
+                .zip(&grad_z[i * d.hw..(i + 1) * d.hw])
             {
                 *o += g;
             }
@@ -375,16 +312,7 @@ impl NetOp {
         }
         // Assemble the flat gradient.
         let mut grad = vec![0f32; e.layout.len];
-        for t in tgrads {
-            for (o, &v) in grad.iter_mut().zip(&t) {
-                *o += v;
-            }
-            e.give(t);
-        }
-        for v in [gm, gv, gz, gw, dz_samples, dzu, z] {
-            e.give(v);
-        }
-        for v in acts.into_buffers() {
+        for v in [dzu, z] {
             e.give(v);
         }
         let count = (b * d.f * d.hw) as f32;
@@ -426,9 +354,144 @@ impl NetOp {
     }
 }
 
-impl CustomOp2 for NetOp {
+impl HeadOp {
+    /// `[mean, value, W]` of every sample (`b x (a + 1 + flat_w)`) from its frames' Z
+    /// (`b x f x hw`).
+    pub(super) fn run_forward(&self, zs: &[f32], flat: &[f32]) -> candle_core::Result<Vec<f32>> {
+        let e = &*self.engine;
+        let d = &e.d;
+        let per_obs = d.f * d.hw;
+        if !zs.len().is_multiple_of(per_obs) || flat.len() != e.layout.len {
+            candle_core::bail!(
+                "fast net: bad head input sizes {} / {}",
+                zs.len(),
+                flat.len()
+            );
+        }
+        let b = zs.len() / per_obs;
+        // Every sample reads its own copy of its frames.
+        let occ: Vec<usize> = (0..b * d.f).collect();
+        let z = zs;
+        // The temporal encoder and the heads.
+        let mut acts = TActs::with(d, b, &mut |n| e.take(n));
+        let tp = e.tparams(flat);
+        {
+            let zref = temporal::ZSrc { z, occ: &occ };
+            let per = forward_chunk(b);
+            split_acts(&mut acts, d, per)
+                .into_par_iter()
+                .enumerate()
+                .for_each(|(ci, mut chunk)| {
+                    let mut w = e.worker();
+                    let s0 = ci * per;
+                    let count = per.min(b - s0);
+                    temporal::forward(d, &tp, zref, s0, count, &mut chunk, &mut w.tp);
+                    e.give_back(w);
+                });
+        }
+        let ow = d.head_width();
+        let mut out = vec![0f32; b * ow];
+        out.par_chunks_mut(ow).enumerate().for_each(|(s, row)| {
+            row[..d.a].copy_from_slice(&acts.mean[s * d.a..(s + 1) * d.a]);
+            row[d.a] = acts.value[s];
+            row[d.a + 1..].copy_from_slice(&acts.w[s * d.flat_w..(s + 1) * d.flat_w]);
+        });
+        *lock(&self.saved) = Some(HeadSaved { b, occ, acts });
+        Ok(out)
+    }
+
+    /// The gradients of every sample's frames' Z (`b x f x hw`) and of the parameters
+    /// (temporal and head entries; the rest zero) for the gradient `grad_out` of the
+    /// output.
+    pub(super) fn run_backward(
+        &self,
+        zs: &[f32],
+        flat: &[f32],
+        grad_out: &[f32],
+    ) -> candle_core::Result<(Vec<f32>, Vec<f32>)> {
+        let e = &*self.engine;
+        let d = &e.d;
+        let saved = lock(&self.saved)
+            .take()
+            .ok_or_else(|| candle_core::Error::msg("fast net: backward without a forward pass"))?;
+        let HeadSaved { b, occ, acts } = saved;
+        let z = zs;
+        let ow = d.head_width();
+        if grad_out.len() != b * ow || z.len() != b * d.f * d.hw {
+            candle_core::bail!("fast net: bad head gradient size {}", grad_out.len());
+        }
+        // Upstream gradients, unpacked.
+        let mut gm = e.take(b * d.a);
+        let mut gv = e.take(b);
+        let mut gw = e.take(b * d.flat_w);
+        for (s, row) in grad_out.chunks(ow).enumerate() {
+            gm[s * d.a..(s + 1) * d.a].copy_from_slice(&row[..d.a]);
+            gv[s] = row[d.a];
+            gw[s * d.flat_w..(s + 1) * d.flat_w].copy_from_slice(&row[d.a + 1..]);
+        }
+        let tp = e.tparams(flat);
+        let zref = temporal::ZSrc { z, occ: &occ };
+        let na = d.tc * d.n4a * d.n4a;
+        let mut dz_samples = vec![0f32; b * d.f * d.hw];
+        let nchunks = b.div_ceil(SAMPLE_CHUNK);
+        let tgrads: Vec<Vec<f32>> = dz_samples
+            .par_chunks_mut(SAMPLE_CHUNK * d.f * d.hw)
+            .enumerate()
+            .map(|(ci, dzc)| {
+                let mut w = e.worker();
+                let mut grad = e.take(e.layout.len);
+                let s0 = ci * SAMPLE_CHUNK;
+                let n = SAMPLE_CHUNK.min(b - s0);
+                let r = |per: usize| s0 * per..(s0 + n) * per;
+                let aref = TActsRef {
+                    a4: &acts.a4[r(na)],
+                    w: &acts.w[r(d.flat_w)],
+                    feat: &acts.feat[r(d.fd)],
+                    h0: &acts.h0[r(d.h0)],
+                    h1: &acts.h1[r(d.h1)],
+                    mean: &acts.mean[r(d.a)],
+                    c1: &acts.c1[r(d.ch)],
+                };
+                let up = TGrads {
+                    mean: &gm[r(d.a)],
+                    value: &gv[r(1)],
+                    w: &gw[r(d.flat_w)],
+                };
+                temporal::backward(
+                    d, &tp, &e.to, zref, s0, n, &aref, &up, &mut grad, dzc, &mut w.tp,
+                );
+                e.give_back(w);
+                grad
+            })
+            .collect();
+        debug_assert_eq!(tgrads.len(), nchunks);
+        let mut grad = vec![0f32; e.layout.len];
+        for t in tgrads {
+            for (o, &v) in grad.iter_mut().zip(&t) {
+                *o += v;
+            }
+            e.give(t);
+        }
+        for v in [gm, gv, gw] {
+            e.give(v);
+        }
+        for v in acts.into_buffers() {
+            e.give(v);
+        }
+        Ok((dz_samples, grad))
+    }
+}
+
+fn cpu_tensor<'a>(s: &'a Storage, l: &Layout, what: &str) -> candle_core::Result<&'a [f32]> {
+    match s {
+        Storage::Cpu(s) => cpu_f32(s, l, what),
+        _ => candle_core::bail!("fast net: CPU tensors only"),
+    }
+}
+
+impl CustomOp2 for EncodeOp {
     fn name(&self) -> &'static str {
-        "rl-policy-fast-net"
+        "rl-policy-fast-encoder"
     }
 
     fn cpu_fwd(
@@ -443,11 +506,9 @@ impl CustomOp2 for NetOp {
         // On one of the pool's threads as a whole: one hand-over per call instead of one
         // per parallel loop (a loop over one item then runs inline).
         let out = rayon::scope(|_| self.run_forward(obs, flat))?;
-        let b = out.len() / self.engine.d.out_width();
-        Ok((
-            CpuStorage::F32(out),
-            Shape::from((b, self.engine.d.out_width())),
-        ))
+        let d = &self.engine.d;
+        let b = out.len() / (d.f * d.hw);
+        Ok((CpuStorage::F32(out), Shape::from((b, d.f, d.side, d.side))))
     }
 
     fn bwd(
@@ -460,18 +521,61 @@ impl CustomOp2 for NetOp {
         let g = grad_res.contiguous()?;
         let (gs, gl) = g.storage_and_layout();
         let (os, ol) = arg1.storage_and_layout();
-        let (ps, pl) = arg2.storage_and_layout();
-        let (Storage::Cpu(gs), Storage::Cpu(os), Storage::Cpu(ps)) = (&*gs, &*os, &*ps) else {
-            candle_core::bail!("fast net: CPU tensors only");
-        };
         let grad = rayon::scope(|_| {
             self.run_backward(
-                cpu_f32(os, ol, "observations")?,
-                cpu_f32(ps, pl, "parameters")?,
-                cpu_f32(gs, gl, "output gradient")?,
+                cpu_tensor(&os, ol, "observations")?,
+                cpu_tensor(&gs, gl, "gradient of Z")?,
             )
         })?;
         let n = grad.len();
         Ok((None, Some(Tensor::from_vec(grad, n, arg2.device())?)))
+    }
+}
+
+impl CustomOp2 for HeadOp {
+    fn name(&self) -> &'static str {
+        "rl-policy-fast-heads"
+    }
+
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+    ) -> candle_core::Result<(CpuStorage, Shape)> {
+        let zs = cpu_f32(s1, l1, "Z")?;
+        let flat = cpu_f32(s2, l2, "parameters")?;
+        let out = rayon::scope(|_| self.run_forward(zs, flat))?;
+        let b = out.len() / self.engine.d.head_width();
+        Ok((
+            CpuStorage::F32(out),
+            Shape::from((b, self.engine.d.head_width())),
+        ))
+    }
+
+    fn bwd(
+        &self,
+        arg1: &Tensor,
+        arg2: &Tensor,
+        _res: &Tensor,
+        grad_res: &Tensor,
+    ) -> candle_core::Result<(Option<Tensor>, Option<Tensor>)> {
+        let g = grad_res.contiguous()?;
+        let (gs, gl) = g.storage_and_layout();
+        let (zs, zl) = arg1.storage_and_layout();
+        let (ps, pl) = arg2.storage_and_layout();
+        let (dz, grad) = rayon::scope(|_| {
+            self.run_backward(
+                cpu_tensor(&zs, zl, "Z")?,
+                cpu_tensor(&ps, pl, "parameters")?,
+                cpu_tensor(&gs, gl, "output gradient")?,
+            )
+        })?;
+        let n = grad.len();
+        Ok((
+            Some(Tensor::from_vec(dz, arg1.shape(), arg1.device())?),
+            Some(Tensor::from_vec(grad, n, arg2.device())?),
+        ))
     }
 }

@@ -121,7 +121,6 @@ pub(crate) struct TemporalScratch {
     /// `dw` transposed (positions x channels), for [`rows::dot_t`].
     dwt: Vec<f32>,
     da4: Vec<f32>,
-    dt: Vec<f32>,
     phase: Vec<f32>,
     /// The frames split into their `stride x stride` phases (`f x st x st` planes of
     /// `pw x pw`), so that the strided Conv4a is a stride-1 window product: its taps
@@ -165,7 +164,6 @@ impl TemporalScratch {
             dw: vec![0.0; d.flat_w],
             dwt: vec![0.0; d.flat_w],
             da4: vec![0.0; d.tc * na],
-            dt: vec![0.0; d.f * d.hw],
             phase: vec![0.0; d.f * d.side * d.stride * d.side.div_ceil(d.stride)],
             planes: vec![0.0; d.f * d.stride * d.stride * pw * pw],
             offs4a: (0..d.f * k2)
@@ -596,13 +594,12 @@ pub(crate) struct TActsRef<'a> {
     pub c1: &'a [f32],
 }
 
-/// Upstream gradients for one chunk: of the mean `(S x A)`, the value `(S)`, W
-/// `(S x flat_w)`, and Z `(S x f x hw)`.
+/// Upstream gradients for one chunk: of the mean `(S x A)`, the value `(S)` and W
+/// `(S x flat_w)`.
 pub(crate) struct TGrads<'a> {
     pub mean: &'a [f32],
     pub value: &'a [f32],
     pub w: &'a [f32],
-    pub z: &'a [f32],
 }
 
 #[inline(always)]
@@ -859,15 +856,10 @@ fn backward_imp(
             d.k,
             d.stride,
             d.n4a,
-            &mut sc.dt,
+            // Each frame's Z: Conv4a's gradient through the folded weights.
+            &mut dz[i * d.f * d.hw..(i + 1) * d.f * d.hw],
             &mut sc.phase,
         );
-        // Each frame's Z: Conv4a's gradient through the folded weights plus Z's own.
-        let hw = d.hw;
-        let dzs = &mut dz[i * d.f * hw..(i + 1) * d.f * hw];
-        for ((x, &u), &g) in dzs.iter_mut().zip(&up.z[i * d.f * hw..]).zip(&sc.dt) {
-            *x = u + g;
-        }
     }
     if n > 0 {
         unfold_conv4a_grad(d, &sc.dw4a_eff, &mut grad[o.w4a..o.w4a + d.tc * d.cc * k2]);
