@@ -352,10 +352,15 @@ impl<P: Policy> PpoTrainer<P> {
             chunks.shuffle(&mut self.rng);
             orders.push(chunks.clone());
         }
+        let diag_now = cfg.grad_diagnostics_every > 0
+            && self.iteration.is_multiple_of(cfg.grad_diagnostics_every);
+        // The first minibatch's recomputation is the first step's own forward pass (same
+        // parameters, same batch): taken from it, unless gradient diagnostics evaluate first.
+        let first_from_step = bn == BnMode::Train && !diag_now;
         let mut old_lp_all = buf.log_probs.clone();
         if bn == BnMode::Train {
             let saved = snapshot(&self.policy)?;
-            for mb in orders[0].chunks(per_mb) {
+            for mb in orders[0].chunks(per_mb).skip(first_from_step as usize) {
                 let rows = rows_of(mb);
                 let batch = Minibatch::gather(buf, &rows, &self.policy, false)?;
                 let ev = self.policy.evaluate(&batch.obs, &batch.actions, bn)?;
@@ -366,14 +371,22 @@ impl<P: Policy> PpoTrainer<P> {
             }
             self.policy.load_state(&saved)?;
         }
-        let diag_now = cfg.grad_diagnostics_every > 0
-            && self.iteration.is_multiple_of(cfg.grad_diagnostics_every);
         let mut m = IterationMetrics::default();
         let mut count = 0usize;
         'epochs: for order in &orders {
             for mb in order.chunks(per_mb) {
                 let rows = rows_of(mb);
                 let mut batch = Minibatch::gather(buf, &rows, &self.policy, true)?;
+                let first = if first_from_step && count == 0 {
+                    let ev = self.policy.evaluate(&batch.obs, &batch.actions, bn)?;
+                    let lp: Vec<f32> = ev.log_prob.to_vec1()?;
+                    for (k, &r) in rows.iter().enumerate() {
+                        old_lp_all[r] = lp[k];
+                    }
+                    Some(ev)
+                } else {
+                    None
+                };
                 batch.old_lp = rows.iter().map(|&r| old_lp_all[r]).collect();
                 if cfg.norm_adv {
                     batch.adv = normalise(&batch.adv);
@@ -403,7 +416,10 @@ impl<P: Policy> PpoTrainer<P> {
                     self.policy.load_state(&saved)?;
                     m.term_grad_norms = Some(norms);
                 }
-                let ev = self.policy.evaluate(&batch.obs, &batch.actions, bn)?;
+                let ev = match first {
+                    Some(ev) => ev,
+                    None => self.policy.evaluate(&batch.obs, &batch.actions, bn)?,
+                };
                 let log_ratio: Vec<f32> = (&ev.log_prob - &old_lp_t)?.to_vec1()?;
                 let terms = LossTerms::new(&ev, &batch, &old_lp_t, cfg)?;
                 let mut total = (&terms.pg + &terms.vf)?;

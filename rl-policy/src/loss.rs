@@ -4,6 +4,7 @@ use candle_core::{CpuStorage, CustomOp2, DType, Layout, Shape, Storage, Tensor};
 use rayon::prelude::*;
 
 use crate::error::Result;
+use crate::fast::fast_exp;
 
 /// Element-wise binary cross-entropy of `sigmoid(logits)` against `targets` (the
 /// segmentation term of Eq. 14 before its means), in the stable form
@@ -44,8 +45,28 @@ pub fn bce_with_logits_mean(logits: &Tensor, targets: &Tensor) -> Result<Tensor>
 /// number of threads).
 const BCE_CHUNK: usize = 1 << 14;
 
+/// `1 / (1 + exp(-x))`, vectorisable.
+#[inline(always)]
 fn sigmoid(x: f32) -> f32 {
-    1.0 / (1.0 + (-x).exp())
+    1.0 / (1.0 + fast_exp(-x))
+}
+
+/// `ln(1 + exp(-|x|))`, vectorisable: with `e = exp(-|x|)` in (0, 1], `ln(1 + e) = 2
+/// atanh(s)` for `s = e / (2 + e)` in (0, 1/3], whose odd series to `s^13` is within
+/// 1e-8 relative.
+#[inline(always)]
+fn softplus_neg_abs(x: f32) -> f32 {
+    let e = fast_exp(-x.abs());
+    let s = e / (2.0 + e);
+    let s2 = s * s;
+    let p = 1.0 / 13.0;
+    let p = p * s2 + 1.0 / 11.0;
+    let p = p * s2 + 1.0 / 9.0;
+    let p = p * s2 + 1.0 / 7.0;
+    let p = p * s2 + 1.0 / 5.0;
+    let p = p * s2 + 1.0 / 3.0;
+    let p = p * s2 + 1.0;
+    2.0 * s * p
 }
 
 fn cpu_slice<'a>(s: &'a CpuStorage, l: &Layout) -> candle_core::Result<&'a [f32]> {
@@ -75,10 +96,22 @@ impl CustomOp2 for BceMean {
             .par_chunks(BCE_CHUNK)
             .zip(t.par_chunks(BCE_CHUNK))
             .map(|(x, t)| {
-                x.iter()
-                    .zip(t)
-                    .map(|(&x, &t)| (x.max(0.0) - x * t + (-x.abs()).exp().ln_1p()) as f64)
-                    .sum::<f64>()
+                // In f32 lanes per chunk (vectorised), the chunks summed in f64.
+                let mut acc = [0f32; 8];
+                let mut xs = x.chunks_exact(8);
+                let mut ts = t.chunks_exact(8);
+                for (x, t) in (&mut xs).zip(&mut ts) {
+                    for l in 0..8 {
+                        acc[l] += x[l].max(0.0) - x[l] * t[l] + softplus_neg_abs(x[l]);
+                    }
+                }
+                let tail: f32 = xs
+                    .remainder()
+                    .iter()
+                    .zip(ts.remainder())
+                    .map(|(&x, &t)| x.max(0.0) - x * t + softplus_neg_abs(x))
+                    .sum();
+                acc.iter().map(|&v| v as f64).sum::<f64>() + tail as f64
             })
             .collect::<Vec<f64>>()
             .iter()
@@ -239,5 +272,26 @@ mod tests {
             bce_with_logits_mean(&x, &tv),
             Err(crate::error::Error::Shape { .. })
         ));
+    }
+
+    #[test]
+    fn the_vectorised_softplus_is_within_a_few_ulp() {
+        let mut worst = 0f64;
+        let mut x = -90.0f32;
+        while x < 90.0 {
+            let want = (-(x.abs() as f64)).exp().ln_1p();
+            let got = softplus_neg_abs(x) as f64;
+            if x.abs() <= 80.0 {
+                worst = worst.max((got - want).abs() / want);
+            } else {
+                // Beyond, exp saturates at exp(-87): what is left is below 1e-34.
+                assert!((got - want).abs() < 1e-34, "{x}: {got:e} vs {want:e}");
+            }
+            x += 0.0173;
+        }
+        assert!(
+            worst < 4.0 * f32::EPSILON as f64,
+            "relative error {worst:e}"
+        );
     }
 }

@@ -53,6 +53,7 @@ use engine::{Engine, FrameCache, frame_hash, lock, same_bits};
 use frames::{Frames, dedupe};
 pub use layout::{ParamLayout, ParamSlot};
 use op::{EncodeOp, HeadOp};
+pub(crate) use spatial::fast_exp;
 use spatial::{EncGrads, EncParams, SpatialScratch};
 use temporal::{TActs, TActsChunk, TActsRef, TGrads, TOffsets, TParams, TemporalScratch};
 
