@@ -18,6 +18,7 @@ fn inference(c: &mut Criterion) {
     net.set_options(FastOptions {
         share_frames: true,
         cache_frames: false,
+        ..FastOptions::default()
     });
     g.bench_function("batch_1_uncached", |b| {
         b.iter(|| net.forward(&one.obs, BnMode::Eval).unwrap())

@@ -147,6 +147,7 @@ fn main() -> Result<()> {
         net.set_options(FastOptions {
             share_frames: true,
             cache_frames: false,
+            ..FastOptions::default()
         });
         let x = BenchBatch::random(&net.to_reference()?, 1, 1, &Device::Cpu)?.obs;
         for _ in 0..20 {
@@ -185,6 +186,7 @@ fn main() -> Result<()> {
         net.set_options(FastOptions {
             share_frames: true,
             cache_frames: cache,
+            ..FastOptions::default()
         });
         let mut s = Streams::new(&cfg, envs, 3);
         let steps = 40;

@@ -176,6 +176,7 @@ fn compare_on(cfg: TrackerNetConfig, x: &Tensor, mode: BnMode, share: bool, seed
     f.set_options(FastOptions {
         share_frames: share,
         cache_frames: false,
+        ..FastOptions::default()
     });
     let ro = r.forward(x, mode).unwrap();
     let fo = f.forward(x, mode).unwrap();
@@ -277,6 +278,38 @@ fn frames_shared_across_a_shuffled_minibatch_give_the_reference_result() {
 }
 
 #[test]
+fn kept_preactivations_change_no_bit_of_a_training_step() {
+    let cfg = TrackerNetConfig::default();
+    let state = random_state(&cfg, 41);
+    let x = obs_shuffled(&cfg, 9, 42);
+    let run = |keep_mb: usize| {
+        let f = FastNet::from_state(cfg, &state).unwrap();
+        f.set_options(FastOptions {
+            keep_preactivations_mb: keep_mb,
+            ..FastOptions::default()
+        });
+        let out = f.forward(&x, BnMode::Train).unwrap();
+        let g = probe(&out, 5).backward().unwrap();
+        let flat = flat_params(&f);
+        let mut v = vals(&out.mean);
+        v.extend(vals(&out.value));
+        v.extend(vals(out.z.as_ref().unwrap()));
+        v.extend(vals(out.w.as_ref().unwrap()));
+        v.extend(vals(g.get(flat.as_tensor()).unwrap()));
+        v.extend(f.running_stats().0);
+        v.into_iter().map(f32::to_bits).collect::<Vec<u32>>()
+    };
+    // None kept, the first two distinct frames (1 MiB at 512 KiB a frame), all of them.
+    let none = run(0);
+    for keep_mb in [1, 768] {
+        assert!(
+            run(keep_mb) == none,
+            "keeping {keep_mb} MiB changed the step"
+        );
+    }
+}
+
+#[test]
 fn batch_one_matches_the_reference_and_one_thread_bit_for_bit() {
     compare(TrackerNetConfig::default(), 1, false, BnMode::Eval, true);
     // On two threads a lone sample's convolutions are split by rows: the same sums.
@@ -329,6 +362,7 @@ fn finite_differences(mode: BnMode, part: &str) {
     f.set_options(FastOptions {
         share_frames: true,
         cache_frames: false,
+        ..FastOptions::default()
     });
     let x = obs(&cfg, 3, true, 5);
     let params = flat_params(&f);
@@ -453,6 +487,7 @@ fn the_rollout_cache_gives_the_uncached_result_and_notices_new_weights() {
     f.set_options(FastOptions {
         share_frames: true,
         cache_frames: false,
+        ..FastOptions::default()
     });
     let plain = vals(f.forward(&x, BnMode::Eval).unwrap().z.as_ref().unwrap());
     f.set_options(FastOptions::default());

@@ -31,6 +31,8 @@ pub(super) struct Engine {
     /// Large buffers kept between calls: allocating (and page-faulting) ~170 MB per
     /// 640-sample update cost more than a tenth of it.
     pub(super) pool: Mutex<Vec<Vec<f32>>>,
+    /// See [`Engine::take_pre`].
+    pub(super) pre: Mutex<Vec<f32>>,
     pub(super) cache: Mutex<FrameCache>,
     pub(super) options: Mutex<FastOptions>,
     /// Conv4a's and Conv4b's weights as the kernels want them, with the weights they were
@@ -137,6 +139,7 @@ impl Engine {
             running: Mutex::new((vec![0.0; c], vec![1.0; c])),
             workers: Mutex::new(Vec::new()),
             pool: Mutex::new(Vec::new()),
+            pre: Mutex::new(Vec::new()),
             cache: Mutex::new(FrameCache::default()),
             options: Mutex::new(FastOptions::default()),
             conv4: Mutex::new(None),
@@ -171,6 +174,28 @@ impl Engine {
         v.clear();
         v.resize(len, 0.0);
         v
+    }
+
+    /// The buffer for Conv1a's kept pre-activations, `len` values whose contents are
+    /// unspecified (the previous step's, zeros where it grew): its caller overwrites every
+    /// value before reading one. One buffer of its own, so its pages stay mapped from one
+    /// training step to the next.
+    pub(super) fn take_pre(&self, len: usize) -> Vec<f32> {
+        if len == 0 {
+            return Vec::new();
+        }
+        let mut v = std::mem::take(&mut *lock(&self.pre));
+        v.truncate(len);
+        v.resize(len, 0.0);
+        v
+    }
+
+    /// Returns the pre-activation buffer (the larger one, where two meet).
+    pub(super) fn give_pre(&self, v: Vec<f32>) {
+        let mut slot = lock(&self.pre);
+        if v.capacity() > slot.capacity() {
+            *slot = v;
+        }
     }
 
     /// Returns a buffer to the pool.

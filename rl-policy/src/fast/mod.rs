@@ -136,9 +136,9 @@ impl Dims {
     }
 }
 
-/// Switches for the engine's two kinds of frame sharing (both on by default). Turning
-/// them off gives the cost of encoding every frame of every observation, the work the
-/// reference and PyTorch do.
+/// Switches for the engine's two kinds of frame sharing (both on by default; turning them
+/// off gives the cost of encoding every frame of every observation, the work the reference
+/// and PyTorch do) and the memory it may keep between passes of a training step.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct FastOptions {
@@ -149,6 +149,11 @@ pub struct FastOptions {
     /// In evaluation mode, keep the previous call's frames and their Z, so a rollout step
     /// encodes only its new frame.
     pub cache_frames: bool,
+    /// In training mode, keep up to this many MiB of Conv1a's pre-activations (16 KiB
+    /// per encoder channel and frame at 64 x 64, 512 KiB at Table A1's 32 channels) from the batch-statistics pass, so the
+    /// forward pass and the backward's recomputation skip Conv1a for those frames; frames
+    /// beyond it recompute it. 0 recomputes always. The results are the same either way.
+    pub keep_preactivations_mb: usize,
 }
 
 impl Default for FastOptions {
@@ -156,6 +161,7 @@ impl Default for FastOptions {
         Self {
             share_frames: true,
             cache_frames: true,
+            keep_preactivations_mb: 768,
         }
     }
 }

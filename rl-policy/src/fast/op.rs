@@ -12,6 +12,9 @@ pub(super) struct EncSaved {
     pub(super) frames: Frames,
     /// Z of each distinct frame.
     pub(super) z: Vec<f32>,
+    /// Conv1a's pre-activations of the first distinct frames (training mode, within
+    /// [`FastOptions::keep_preactivations_mb`]), `C x hw` each.
+    pub(super) pre: Vec<f32>,
     pub(super) enc: EncParams,
 }
 
@@ -77,6 +80,18 @@ pub(super) fn split_acts<'a>(acts: &'a mut TActs, d: &Dims, n: usize) -> Vec<TAc
         .collect()
 }
 
+impl Drop for EncodeOp {
+    /// A forward pass without a backward one (a training-mode evaluation) hands its
+    /// buffers back too.
+    fn drop(&mut self) {
+        let saved = self.saved.get_mut().map(Option::take);
+        if let Ok(Some(s)) = saved {
+            self.engine.give(s.z);
+            self.engine.give_pre(s.pre);
+        }
+    }
+}
+
 impl EncodeOp {
     /// Z of every frame of every sample, `b x f x hw`.
     pub(super) fn run_forward(&self, obs: &[f32], flat: &[f32]) -> candle_core::Result<Vec<f32>> {
@@ -103,20 +118,38 @@ impl EncodeOp {
         let frame = |u: usize| &obs[frames.unique[u] * per_frame..][..per_frame];
         let mut enc = e.enc_params(flat);
         let beta = flat[e.layout.r("enc.bn.bias")].to_vec();
+        // Training: the first distinct frames' Conv1a pre-activations are kept from the
+        // statistics pass, so the forward pass and the backward's recomputation skip Conv1a.
+        let per_pre = d.c * d.hw;
+        let kept = if train {
+            nu.min(options.keep_preactivations_mb * (1 << 20) / (4 * per_pre))
+        } else {
+            0
+        };
+        let mut pre = e.take_pre(kept * per_pre);
         // Batch-norm statistics: the running ones, or (training) the batch's, each distinct
         // frame weighted by its occurrences.
         if train {
-            let chunks: Vec<(Vec<f64>, Vec<f64>)> = (0..nu.div_ceil(FRAME_CHUNK))
+            let mut slots: Vec<Option<&mut [f32]>> =
+                pre.chunks_mut(FRAME_CHUNK * per_pre).map(Some).collect();
+            slots.resize_with(nu.div_ceil(FRAME_CHUNK), || None);
+            let chunks: Vec<(Vec<f64>, Vec<f64>)> = slots
                 .into_par_iter()
-                .map(|ci| {
+                .enumerate()
+                .map(|(ci, mut slot)| {
                     let mut w = e.worker();
                     let (mut s1, mut s2) = (vec![0f64; d.c], vec![0f64; d.c]);
                     for u in ci * FRAME_CHUNK..((ci + 1) * FRAME_CHUNK).min(nu) {
+                        let k = u - ci * FRAME_CHUNK;
+                        let keep = slot
+                            .as_deref_mut()
+                            .and_then(|p| p.get_mut(k * per_pre..(k + 1) * per_pre));
                         spatial::conv_stats(
                             d,
                             &enc.w1aug,
                             frame(u),
                             &mut w.sp,
+                            keep,
                             frames.mult[u] as f64,
                             &mut s1,
                             &mut s2,
@@ -201,11 +234,12 @@ impl EncodeOp {
             .enumerate()
             .filter(|(u, _)| !have[*u])
             .collect();
+        let kept_pre = |u: usize| pre.get(u * per_pre..(u + 1) * per_pre);
         let encode = |part: &mut [(usize, &mut [f32])]| {
             let mut w = e.worker();
             w.sp.want_argmax = false;
             for (u, zu) in part.iter_mut() {
-                spatial::forward(d, &enc, frame(*u), &mut w.sp, zu);
+                spatial::forward(d, &enc, frame(*u), kept_pre(*u), &mut w.sp, zu);
             }
             e.give_back(w);
         };
@@ -243,6 +277,7 @@ impl EncodeOp {
             train,
             frames,
             z,
+            pre,
             enc,
         });
         Ok(out)
@@ -264,8 +299,11 @@ impl EncodeOp {
             train,
             frames,
             z,
+            pre,
             enc,
         } = saved;
+        let per_pre = d.c * d.hw;
+        let kept_pre = |u: usize| pre.get(u * per_pre..(u + 1) * per_pre);
         let per_frame = d.ci * d.hw;
         let b = frames.occ.len() / d.f;
         if grad_z.len() != b * d.f * d.hw {
@@ -291,11 +329,12 @@ impl EncodeOp {
                 let mut zbuf = vec![0f32; d.hw];
                 w.sp.want_argmax = true;
                 for u in ci * FRAME_CHUNK..((ci + 1) * FRAME_CHUNK).min(nu) {
-                    spatial::forward(d, &enc, frame(u), &mut w.sp, &mut zbuf);
+                    spatial::forward(d, &enc, frame(u), kept_pre(u), &mut w.sp, &mut zbuf);
                     spatial::backward(
                         d,
                         &enc,
                         &mut w.sp,
+                        kept_pre(u),
                         &dzu[u * d.hw..(u + 1) * d.hw],
                         frames.mult[u] as f32,
                         train,
@@ -315,6 +354,7 @@ impl EncodeOp {
         for v in [dzu, z] {
             e.give(v);
         }
+        e.give_pre(pre);
         let count = (b * d.f * d.hw) as f32;
         let w1 = e.layout.r("enc.conv1a.weight").start;
         let b1 = e.layout.r("enc.conv1a.bias").start;

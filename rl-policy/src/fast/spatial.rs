@@ -17,17 +17,18 @@ use super::simd::dispatch;
 dispatch! {
     /// Conv1a + ReLU on one frame, adding `weight * sum r` and `weight * sum r^2` per
     /// channel (batch-norm's batch statistics).
-    pub(crate) fn conv_stats => conv_stats_imp(d: &Dims, w1aug: &[f32], frame: &[f32], s: &mut SpatialScratch, weight: f64, sum: &mut [f64], sumsq: &mut [f64])
+    /// With `keep`, the pre-activations go there (for `forward` and `backward` to reuse).
+    pub(crate) fn conv_stats => conv_stats_imp(d: &Dims, w1aug: &[f32], frame: &[f32], s: &mut SpatialScratch, keep: Option<&mut [f32]>, weight: f64, sum: &mut [f64], sumsq: &mut [f64])
 }
 
 dispatch! {
     /// The encoder's forward pass on one frame (see `forward_imp`).
-    pub(crate) fn forward => forward_imp(d: &Dims, p: &EncParams, frame: &[f32], s: &mut SpatialScratch, z: &mut [f32])
+    pub(crate) fn forward => forward_imp(d: &Dims, p: &EncParams, frame: &[f32], kept: Option<&[f32]>, s: &mut SpatialScratch, z: &mut [f32])
 }
 
 dispatch! {
     /// The encoder's backward pass on one frame (see `backward_imp`).
-    pub(crate) fn backward => backward_imp(d: &Dims, p: &EncParams, s: &mut SpatialScratch, dz: &[f32], mult: f32, train: bool, acc: &mut EncGrads)
+    pub(crate) fn backward => backward_imp(d: &Dims, p: &EncParams, s: &mut SpatialScratch, kept: Option<&[f32]>, dz: &[f32], mult: f32, train: bool, acc: &mut EncGrads)
 }
 
 /// The encoder's weights, arranged for the kernels, with the batch-norm affine folded in.
@@ -304,9 +305,9 @@ fn sigmoid(x: f32) -> f32 {
     1.0 / (1.0 + fast_exp(-x))
 }
 
-/// Conv1a (3x3, zero padding 1) with its bias into `s.pre`, straight from the padded frame.
+/// The frame into the interior of `s.xpad` (its zero border stays).
 #[inline(always)]
-fn conv1a(d: &Dims, w1aug: &[f32], frame: &[f32], s: &mut SpatialScratch) {
+fn pad_frame(d: &Dims, frame: &[f32], s: &mut SpatialScratch) {
     let (n, hw) = (d.side, d.hw);
     let np = n + 2;
     for ch in 0..d.ci {
@@ -315,12 +316,23 @@ fn conv1a(d: &Dims, w1aug: &[f32], frame: &[f32], s: &mut SpatialScratch) {
             s.xpad[dst..dst + n].copy_from_slice(&frame[ch * hw + y * n..ch * hw + (y + 1) * n]);
         }
     }
+}
+
+/// Conv1a (3x3, zero padding 1) with its bias, straight from the padded frame, into `out`
+/// (`C x hw`) or, without it, into `s.pre`.
+#[inline(always)]
+fn conv1a(d: &Dims, w1aug: &[f32], frame: &[f32], s: &mut SpatialScratch, out: Option<&mut [f32]>) {
+    pad_frame(d, frame, s);
     for c in 0..d.c {
         s.b1[c] = w1aug[c * d.k1 + d.k1 - 1];
     }
+    let dst = match out {
+        Some(o) => o,
+        None => &mut s.pre[..],
+    };
     rows::fwd(
-        &mut s.pre,
-        hw,
+        dst,
+        d.hw,
         w1aug,
         d.k1,
         d.c,
@@ -334,19 +346,30 @@ fn conv1a(d: &Dims, w1aug: &[f32], frame: &[f32], s: &mut SpatialScratch) {
 
 /// Conv1a + ReLU on one frame, adding `weight * sum r` and `weight * sum r^2` per channel
 /// (batch-norm's batch statistics).
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn conv_stats_imp(
     d: &Dims,
     w1aug: &[f32],
     frame: &[f32],
     s: &mut SpatialScratch,
+    keep: Option<&mut [f32]>,
     weight: f64,
     sum: &mut [f64],
     sumsq: &mut [f64],
 ) {
-    conv1a(d, w1aug, frame, s);
+    let pre_all: &[f32] = match keep {
+        Some(k) => {
+            conv1a(d, w1aug, frame, s, Some(&mut *k));
+            k
+        }
+        None => {
+            conv1a(d, w1aug, frame, s, None);
+            &s.pre
+        }
+    };
     for c in 0..d.c {
-        let pre = &s.pre[c * d.hw..(c + 1) * d.hw];
+        let pre = &pre_all[c * d.hw..(c + 1) * d.hw];
         const L: usize = 16;
         let (mut a, mut b) = ([0f32; L], [0f32; L]);
         for ch in pre.chunks_exact(L) {
@@ -368,15 +391,27 @@ fn conv_stats_imp(
 }
 
 /// The encoder's forward pass on one frame (`Ci x n x n`), writing Z (`n x n`) and leaving
-/// in `s` what [`backward`] needs.
+/// in `s` what [`backward`] needs; `kept`: the frame's Conv1a pre-activations from
+/// [`conv_stats`], which skip Conv1a here.
 #[inline(always)]
-fn forward_imp(d: &Dims, p: &EncParams, frame: &[f32], s: &mut SpatialScratch, z: &mut [f32]) {
+fn forward_imp(
+    d: &Dims,
+    p: &EncParams,
+    frame: &[f32],
+    kept: Option<&[f32]>,
+    s: &mut SpatialScratch,
+    z: &mut [f32],
+) {
     let (c, hw, n) = (d.c, d.hw, d.side);
-    // Conv1a + ReLU + BN.
-    conv1a(d, &p.w1aug, frame, s);
+    // Conv1a + ReLU + BN (the padded frame stays for the backward pass either way).
+    match kept {
+        Some(_) => pad_frame(d, frame, s),
+        None => conv1a(d, &p.w1aug, frame, s, None),
+    }
+    let pre_all = kept.unwrap_or(&s.pre);
     for ch in 0..c {
         let (a, b) = (p.bn_a[ch], p.bn_b[ch]);
-        let pre = &s.pre[ch * hw..(ch + 1) * hw];
+        let pre = &pre_all[ch * hw..(ch + 1) * hw];
         let h = &mut s.h[ch * hw..(ch + 1) * hw];
         let (sum, best) = bn_relu(pre, h, a, b);
         s.avg_c[ch] = sum / hw as f32;
@@ -492,17 +527,20 @@ fn forward_imp(d: &Dims, p: &EncParams, frame: &[f32], s: &mut SpatialScratch, z
 }
 
 /// The encoder's backward pass on one frame after [`forward`] on it, for the gradient `dz`
-/// of Z (summed over the frame's `mult` occurrences in the batch).
+/// of Z (summed over the frame's `mult` occurrences in the batch), with the `kept`
+/// pre-activations `forward` had.
 ///
 /// Conv1a's gradient needs batch-norm's batch-wide means of `g` and `g * xhat` (training
 /// mode), which are known only after every frame: `dpre = mask (alpha g + m (beta + delta
 /// xhat))` per channel, so the three sums `A1 = sum mask g col^T`, `A2 = sum m mask col^T`,
 /// `A3 = sum m mask xhat col^T` are accumulated here and combined at the end.
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn backward_imp(
     d: &Dims,
     p: &EncParams,
     s: &mut SpatialScratch,
+    kept: Option<&[f32]>,
     dz: &[f32],
     mult: f32,
     train: bool,
@@ -659,7 +697,7 @@ fn backward_imp(
     // Batch norm and ReLU: g = dL/dy; gamma and beta; the three Conv1a sums.
     for ch in 0..c {
         let (mu, inv) = (p.mu[ch], p.inv[ch]);
-        let pre = &s.pre[ch * hw..(ch + 1) * hw];
+        let pre = &kept.unwrap_or(&s.pre)[ch * hw..(ch + 1) * hw];
         let g = &mut s.e[ch * hw..(ch + 1) * hw];
         let (blk_m, rest) = s.blk.split_at_mut(c * hw);
         let blk_m = &mut blk_m[ch * hw..(ch + 1) * hw];
