@@ -4,7 +4,7 @@ use candle_core::{CpuStorage, CustomOp2, DType, Layout, Shape, Storage, Tensor};
 use rayon::prelude::*;
 
 use crate::error::Result;
-use crate::fast::fast_exp;
+use crate::fast::{cpu_f32, fast_exp};
 
 /// Element-wise binary cross-entropy of `sigmoid(logits)` against `targets` (the
 /// segmentation term of Eq. 14 before its means), in the stable form
@@ -69,13 +69,6 @@ fn softplus_neg_abs(x: f32) -> f32 {
     2.0 * s * p
 }
 
-fn cpu_slice<'a>(s: &'a CpuStorage, l: &Layout) -> candle_core::Result<&'a [f32]> {
-    match (s, l.contiguous_offsets()) {
-        (CpuStorage::F32(v), Some((a, b))) => Ok(&v[a..b]),
-        _ => candle_core::bail!("bce_with_logits_mean: contiguous f32 inputs expected"),
-    }
-}
-
 /// `(logits, targets) -> mean loss` (a scalar), and its gradient with respect to the logits.
 struct BceMean;
 
@@ -91,7 +84,10 @@ impl CustomOp2 for BceMean {
         s2: &CpuStorage,
         l2: &Layout,
     ) -> candle_core::Result<(CpuStorage, Shape)> {
-        let (x, t) = (cpu_slice(s1, l1)?, cpu_slice(s2, l2)?);
+        let (x, t) = (
+            cpu_f32(s1, l1, "bce_with_logits_mean: logits")?,
+            cpu_f32(s2, l2, "bce_with_logits_mean: targets")?,
+        );
         let sum: f64 = x
             .par_chunks(BCE_CHUNK)
             .zip(t.par_chunks(BCE_CHUNK))
@@ -133,7 +129,10 @@ impl CustomOp2 for BceMean {
         let (Storage::Cpu(xs), Storage::Cpu(ts)) = (&*xs, &*ts) else {
             candle_core::bail!("bce_with_logits_mean: CPU tensors expected");
         };
-        let (x, t) = (cpu_slice(xs, xl)?, cpu_slice(ts, tl)?);
+        let (x, t) = (
+            cpu_f32(xs, xl, "bce_with_logits_mean: logits")?,
+            cpu_f32(ts, tl, "bce_with_logits_mean: targets")?,
+        );
         let mut dx = vec![0f32; x.len()];
         dx.par_chunks_mut(BCE_CHUNK)
             .zip(x.par_chunks(BCE_CHUNK).zip(t.par_chunks(BCE_CHUNK)))
@@ -221,22 +220,11 @@ mod tests {
                 composed.to_scalar::<f32>().unwrap(),
             );
             assert!((a - b).abs() <= 1e-5 * b.abs().max(1.0), "{n}: {a} vs {b}");
-            let ga: Vec<f32> = (fused * 3.0)
-                .unwrap()
-                .backward()
-                .unwrap()
-                .get(&xv)
-                .unwrap()
-                .to_vec1()
-                .unwrap();
-            let gb: Vec<f32> = (composed * 3.0)
-                .unwrap()
-                .backward()
-                .unwrap()
-                .get(&xv)
-                .unwrap()
-                .to_vec1()
-                .unwrap();
+            let grad = |loss: Tensor| -> Vec<f32> {
+                let g = (loss * 3.0).unwrap().backward().unwrap();
+                g.get(&xv).unwrap().to_vec1().unwrap()
+            };
+            let (ga, gb) = (grad(fused), grad(composed));
             for i in 0..n {
                 let tol = 1e-5 * gb[i].abs().max(3.0 / n as f32);
                 assert!(

@@ -52,6 +52,7 @@ use crate::policy::{Actor, Policy};
 use engine::{Engine, FrameCache, frame_hash, lock, same_bits};
 use frames::{Frames, dedupe};
 pub use layout::{ParamLayout, ParamSlot};
+pub(crate) use op::cpu_f32;
 use op::{EncodeOp, HeadOp};
 pub(crate) use spatial::fast_exp;
 use spatial::{EncGrads, EncParams, SpatialScratch};
@@ -149,10 +150,11 @@ pub struct FastOptions {
     /// In evaluation mode, keep the previous call's frames and their Z, so a rollout step
     /// encodes only its new frame.
     pub cache_frames: bool,
-    /// In training mode, keep up to this many MiB of Conv1a's pre-activations (16 KiB
-    /// per encoder channel and frame at 64 x 64, 512 KiB at Table A1's 32 channels) from the batch-statistics pass, so the
-    /// forward pass and the backward's recomputation skip Conv1a for those frames; frames
-    /// beyond it recompute it. 0 recomputes always. The results are the same either way.
+    /// In training mode, keep up to this many MiB of Conv1a's pre-activations from the
+    /// batch-statistics pass (16 KiB per encoder channel and frame at 64 x 64: 512 KiB at
+    /// Table A1's 32 channels), so the forward pass and the backward's recomputation skip
+    /// Conv1a for those frames; frames beyond it recompute it. 0 recomputes always. The
+    /// results are the same either way.
     pub keep_preactivations_mb: usize,
 }
 

@@ -21,7 +21,6 @@ pub(super) struct EncSaved {
 /// What the heads' forward pass leaves for their backward pass.
 pub(super) struct HeadSaved {
     pub(super) b: usize,
-    pub(super) occ: Vec<usize>,
     pub(super) acts: TActs,
 }
 
@@ -40,7 +39,7 @@ pub(super) struct HeadOp {
     pub(super) saved: Mutex<Option<HeadSaved>>,
 }
 
-pub(super) fn cpu_f32<'a>(
+pub(crate) fn cpu_f32<'a>(
     s: &'a CpuStorage,
     l: &Layout,
     what: &str,
@@ -48,9 +47,9 @@ pub(super) fn cpu_f32<'a>(
     match s {
         CpuStorage::F32(v) => match l.contiguous_offsets() {
             Some((a, b)) => Ok(&v[a..b]),
-            None => candle_core::bail!("fast net: {what} must be contiguous"),
+            None => candle_core::bail!("{what} must be contiguous"),
         },
-        _ => candle_core::bail!("fast net: {what} must be f32"),
+        _ => candle_core::bail!("{what} must be f32"),
     }
 }
 
@@ -409,14 +408,11 @@ impl HeadOp {
             );
         }
         let b = zs.len() / per_obs;
-        // Every sample reads its own copy of its frames.
-        let occ: Vec<usize> = (0..b * d.f).collect();
-        let z = zs;
         // The temporal encoder and the heads.
         let mut acts = TActs::with(d, b, &mut |n| e.take(n));
         let tp = e.tparams(flat);
         {
-            let zref = temporal::ZSrc { z, occ: &occ };
+            let zref = temporal::ZSrc { z: zs };
             let per = forward_chunk(b);
             split_acts(&mut acts, d, per)
                 .into_par_iter()
@@ -436,7 +432,7 @@ impl HeadOp {
             row[d.a] = acts.value[s];
             row[d.a + 1..].copy_from_slice(&acts.w[s * d.flat_w..(s + 1) * d.flat_w]);
         });
-        *lock(&self.saved) = Some(HeadSaved { b, occ, acts });
+        *lock(&self.saved) = Some(HeadSaved { b, acts });
         Ok(out)
     }
 
@@ -454,7 +450,7 @@ impl HeadOp {
         let saved = lock(&self.saved)
             .take()
             .ok_or_else(|| candle_core::Error::msg("fast net: backward without a forward pass"))?;
-        let HeadSaved { b, occ, acts } = saved;
+        let HeadSaved { b, acts } = saved;
         let z = zs;
         let ow = d.head_width();
         if grad_out.len() != b * ow || z.len() != b * d.f * d.hw {
@@ -470,7 +466,7 @@ impl HeadOp {
             gw[s * d.flat_w..(s + 1) * d.flat_w].copy_from_slice(&row[d.a + 1..]);
         }
         let tp = e.tparams(flat);
-        let zref = temporal::ZSrc { z, occ: &occ };
+        let zref = temporal::ZSrc { z };
         let na = d.tc * d.n4a * d.n4a;
         let mut dz_samples = vec![0f32; b * d.f * d.hw];
         let nchunks = b.div_ceil(SAMPLE_CHUNK);
@@ -541,8 +537,8 @@ impl CustomOp2 for EncodeOp {
         s2: &CpuStorage,
         l2: &Layout,
     ) -> candle_core::Result<(CpuStorage, Shape)> {
-        let obs = cpu_f32(s1, l1, "observations")?;
-        let flat = cpu_f32(s2, l2, "parameters")?;
+        let obs = cpu_f32(s1, l1, "fast net: observations")?;
+        let flat = cpu_f32(s2, l2, "fast net: parameters")?;
         // On one of the pool's threads as a whole: one hand-over per call instead of one
         // per parallel loop (a loop over one item then runs inline).
         let out = rayon::scope(|_| self.run_forward(obs, flat))?;
@@ -563,8 +559,8 @@ impl CustomOp2 for EncodeOp {
         let (os, ol) = arg1.storage_and_layout();
         let grad = rayon::scope(|_| {
             self.run_backward(
-                cpu_tensor(&os, ol, "observations")?,
-                cpu_tensor(&gs, gl, "gradient of Z")?,
+                cpu_tensor(&os, ol, "fast net: observations")?,
+                cpu_tensor(&gs, gl, "fast net: gradient of Z")?,
             )
         })?;
         let n = grad.len();
@@ -584,8 +580,8 @@ impl CustomOp2 for HeadOp {
         s2: &CpuStorage,
         l2: &Layout,
     ) -> candle_core::Result<(CpuStorage, Shape)> {
-        let zs = cpu_f32(s1, l1, "Z")?;
-        let flat = cpu_f32(s2, l2, "parameters")?;
+        let zs = cpu_f32(s1, l1, "fast net: Z")?;
+        let flat = cpu_f32(s2, l2, "fast net: parameters")?;
         let out = rayon::scope(|_| self.run_forward(zs, flat))?;
         let b = out.len() / self.engine.d.head_width();
         Ok((
@@ -607,9 +603,9 @@ impl CustomOp2 for HeadOp {
         let (ps, pl) = arg2.storage_and_layout();
         let (dz, grad) = rayon::scope(|_| {
             self.run_backward(
-                cpu_tensor(&zs, zl, "Z")?,
-                cpu_tensor(&ps, pl, "parameters")?,
-                cpu_tensor(&gs, gl, "output gradient")?,
+                cpu_tensor(&zs, zl, "fast net: Z")?,
+                cpu_tensor(&ps, pl, "fast net: parameters")?,
+                cpu_tensor(&gs, gl, "fast net: output gradient")?,
             )
         })?;
         let n = grad.len();

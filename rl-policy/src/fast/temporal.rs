@@ -346,16 +346,15 @@ fn fast_tanh(x: f32) -> f32 {
     }
 }
 
-/// Each sample's frames' Z: distinct-frame maps and which one each `(sample, frame)` is.
+/// Each sample's frames' Z, `b x f x hw`.
 #[derive(Clone, Copy)]
 pub(crate) struct ZSrc<'a> {
     pub z: &'a [f32],
-    pub occ: &'a [usize],
 }
 
 impl<'a> ZSrc<'a> {
     fn get(&self, d: &Dims, s: usize, k: usize) -> &'a [f32] {
-        let u = self.occ[s * d.f + k];
+        let u = s * d.f + k;
         &self.z[u * d.hw..(u + 1) * d.hw]
     }
 }
