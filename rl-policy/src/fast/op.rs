@@ -225,9 +225,10 @@ impl EncodeOp {
                     }
                 });
         }
-        // The frames the cache did not hold, in chunks of fewer frames when there are few, so
-        // a batch-1 call spreads over the cores (a frame's Z does not depend on the chunking);
-        // a single frame is encoded on the calling thread, none takes no worker.
+        // The frames the cache did not hold, in chunks of fewer frames when there are few, or
+        // each in two halves when they would not fill the cores evenly, so a batch-1 call
+        // spreads over the cores (a frame's Z does not depend on either); with one thread a
+        // single frame is encoded on the calling thread, none takes no worker.
         let mut todo: Vec<(usize, &mut [f32])> = z
             .chunks_mut(d.hw)
             .enumerate()
@@ -242,7 +243,26 @@ impl EncodeOp {
             }
             e.give_back(w);
         };
-        if todo.len() == 1 {
+        let threads = rayon::current_num_threads();
+        if threads > 1 && todo.len() < 2 * threads && !todo.len().is_multiple_of(threads) {
+            let mut ws: Vec<_> = todo.iter().map(|_| e.worker()).collect();
+            let mut jobs: Vec<spatial::FrameJob<'_>> = todo
+                .iter_mut()
+                .zip(&mut ws)
+                .map(|((u, zu), w)| {
+                    w.sp.want_argmax = false;
+                    spatial::FrameJob {
+                        frame: frame(*u),
+                        kept: kept_pre(*u),
+                        s: &mut w.sp,
+                        z: zu,
+                    }
+                })
+                .collect();
+            spatial::forward_halves(d, &enc, &mut jobs);
+            drop(jobs);
+            ws.into_iter().for_each(|w| e.give_back(w));
+        } else if todo.len() == 1 {
             encode(&mut todo);
         } else {
             let fc = FRAME_CHUNK

@@ -7,7 +7,8 @@
 //! values, each with its position in the compact operand and in `src`). A stride-1
 //! convolution of a padded input is exactly this, with `offs[r]` the tap `(channel, ky,
 //! kx)`'s shift: Conv1a and Conv4b, and their weight gradients, run without an im2col copy
-//! (and without the `gemm` crate's packing of one). Plain row-major products are one row.
+//! (and without the `gemm` crate's packing of one). Plain row-major products are one row,
+//! with a tap per row of the second operand (the spatial encoder's `U = G h`).
 //!
 //! With AVX-512 the kernels are intrinsics over blocks of 4 output rows x 4 segments
 //! (16 accumulators, masked tails); with AVX2 and FMA, blocks of 6 rows (4 on partial

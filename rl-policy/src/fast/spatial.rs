@@ -134,6 +134,9 @@ pub(crate) struct SpatialScratch {
     b1: Vec<f32>,
     offs1: Vec<usize>,
     reg1: Region,
+    /// The channels of `h` as the taps of a product over one window of `hw` values.
+    offs_h: Vec<usize>,
+    reg_h: Region,
     pre: Vec<f32>,
     h: Vec<f32>,
     u: Vec<f32>,
@@ -172,6 +175,8 @@ impl SpatialScratch {
                 .map(|r| (r / 9) * (d.side + 2) * (d.side + 2) + (r % 9 / 3) * (d.side + 2) + r % 3)
                 .collect(),
             reg1: Region::new(d.side, d.side, d.side, d.side + 2),
+            offs_h: (0..c).map(|ch| ch * hw).collect(),
+            reg_h: Region::new(1, hw, hw, hw),
             pre: vec![0.0; c * hw],
             h: vec![0.0; c * hw],
             u: vec![0.0; 10 * hw],
@@ -392,7 +397,8 @@ fn conv_stats_imp(
 
 /// The encoder's forward pass on one frame (`Ci x n x n`), writing Z (`n x n`) and leaving
 /// in `s` what [`backward`] needs; `kept`: the frame's Conv1a pre-activations from
-/// [`conv_stats`], which skip Conv1a here.
+/// [`conv_stats`], which skip Conv1a here. The same pieces as [`forward_halves`], over
+/// whole ranges.
 #[inline(always)]
 fn forward_imp(
     d: &Dims,
@@ -403,27 +409,301 @@ fn forward_imp(
     z: &mut [f32],
 ) {
     let (c, hw, n) = (d.c, d.hw, d.side);
-    // Conv1a + ReLU + BN (the padded frame stays for the backward pass either way).
-    match kept {
-        Some(_) => pad_frame(d, frame, s),
-        None => conv1a(d, &p.w1aug, frame, s, None),
+    prepare(d, p, frame, s);
+    let S {
+        xpad,
+        b1,
+        offs1,
+        reg1,
+        offs_h,
+        reg_h,
+        pre,
+        h,
+        u,
+        mx,
+        amax,
+        s: sa,
+        avg_c,
+        max_c,
+        argmax_c,
+        hid_avg,
+        hid_max,
+        att,
+        g,
+        want_argmax,
+        ..
+    } = s;
+    let conv = Conv1 {
+        xpad,
+        b1,
+        offs: offs1,
+        reg: reg1,
+    };
+    let mut pools = Pools {
+        avg: avg_c,
+        max: max_c,
+        argmax: argmax_c,
+    };
+    conv_bn(d, p, &conv, kept, 0, c, pre, h, &mut pools, *want_argmax);
+    attention(d, p, avg_c, max_c, hid_avg, hid_max, att, g);
+    taps(d, g, h, offs_h, reg_h, 0, 10, u);
+    channel_max(d, att, h, 0, hw, mx, amax, *want_argmax);
+    spatial_att(d, p, &u[9 * hw..], mx, 0, n, sa);
+    conv3b(d, p, u, sa, 0, n, z);
+}
+
+use SpatialScratch as S;
+
+dispatch! {
+    fn conv_bn_part => conv_bn(d: &Dims, p: &EncParams, conv: &Conv1<'_>, kept: Option<&[f32]>, c0: usize, c1: usize, pre: &mut [f32], h: &mut [f32], pools: &mut Pools<'_>, want_argmax: bool)
+}
+
+dispatch! {
+    fn taps_part => taps(d: &Dims, g: &[f32], h: &[f32], offs: &[usize], reg: &Region, r0: usize, r1: usize, u: &mut [f32])
+}
+
+dispatch! {
+    fn channel_max_part => channel_max(d: &Dims, att: &[f32], h: &[f32], p0: usize, p1: usize, mx: &mut [f32], amax: &mut [f32], want_argmax: bool)
+}
+
+dispatch! {
+    fn spatial_att_part => spatial_att(d: &Dims, p: &EncParams, mean: &[f32], mx: &[f32], y0: usize, y1: usize, out: &mut [f32])
+}
+
+dispatch! {
+    fn conv3b_part => conv3b(d: &Dims, p: &EncParams, u: &[f32], s: &[f32], y0: usize, y1: usize, z: &mut [f32])
+}
+
+/// One frame for [`forward_halves`]: its pixels, its kept pre-activations (if any), the
+/// scratch it leaves for [`backward`] and its Z.
+pub(crate) struct FrameJob<'a> {
+    pub frame: &'a [f32],
+    pub kept: Option<&'a [f32]>,
+    pub s: &'a mut SpatialScratch,
+    pub z: &'a mut [f32],
+}
+
+/// [`forward`] on a few frames with each frame's work in two halves, run as parallel tasks
+/// with a barrier between the steps: Conv1a + BN by channels, `U = G h` by its rows, the
+/// channel max by pixels, the spatial attention and Conv3b by image rows (the channel MLP
+/// between the first two, per frame). A lone frame, or three on two cores, then keeps
+/// every core busy. Every output is the same sum as in [`forward`], bit for bit.
+pub(crate) fn forward_halves(d: &Dims, p: &EncParams, jobs: &mut [FrameJob<'_>]) {
+    use rayon::prelude::*;
+    let (c, hw, n) = (d.c, d.hw, d.side);
+    let (c_mid, p_mid, y_mid) = (c / 2, hw / 2, n / 2);
+    for j in jobs.iter_mut() {
+        prepare(d, p, j.frame, j.s);
     }
-    let pre_all = kept.unwrap_or(&s.pre);
-    for ch in 0..c {
+    // Conv1a + ReLU + BN, by channels.
+    let mut tasks = Vec::with_capacity(2 * jobs.len());
+    for j in jobs.iter_mut() {
+        let S {
+            xpad,
+            b1,
+            offs1,
+            reg1,
+            pre,
+            h,
+            avg_c,
+            max_c,
+            argmax_c,
+            want_argmax,
+            ..
+        } = &mut *j.s;
+        let conv = Conv1 {
+            xpad,
+            b1,
+            offs: offs1,
+            reg: reg1,
+        };
+        let (pre0, pre1) = pre.split_at_mut(c_mid * hw);
+        let (h0, h1) = h.split_at_mut(c_mid * hw);
+        let (a0, a1) = avg_c.split_at_mut(c_mid);
+        let (m0, m1) = max_c.split_at_mut(c_mid);
+        let (i0, i1) = argmax_c.split_at_mut(c_mid);
+        let pools0 = Pools {
+            avg: a0,
+            max: m0,
+            argmax: i0,
+        };
+        let pools1 = Pools {
+            avg: a1,
+            max: m1,
+            argmax: i1,
+        };
+        let want = *want_argmax;
+        tasks.push((conv, j.kept, 0, c_mid, pre0, h0, pools0, want));
+        let conv = Conv1 {
+            xpad,
+            b1,
+            offs: offs1,
+            reg: reg1,
+        };
+        tasks.push((conv, j.kept, c_mid, c, pre1, h1, pools1, want));
+    }
+    tasks
+        .into_par_iter()
+        .for_each(|(conv, kept, c0, c1, pre, h, mut pools, want)| {
+            conv_bn_part(d, p, &conv, kept, c0, c1, pre, h, &mut pools, want)
+        });
+    for j in jobs.iter_mut() {
+        let S {
+            avg_c,
+            max_c,
+            hid_avg,
+            hid_max,
+            att,
+            g,
+            ..
+        } = &mut *j.s;
+        attention(d, p, avg_c, max_c, hid_avg, hid_max, att, g);
+    }
+    // U = G h by its rows (half the taps each), the channel max by pixels.
+    let mut tasks = Vec::with_capacity(2 * jobs.len());
+    for j in jobs.iter_mut() {
+        let S {
+            offs_h,
+            reg_h,
+            h,
+            u,
+            mx,
+            amax,
+            att,
+            g,
+            want_argmax,
+            ..
+        } = &mut *j.s;
+        let (u0, u1) = u.split_at_mut(5 * hw);
+        let (mx0, mx1) = mx.split_at_mut(p_mid);
+        let (am0, am1) = amax.split_at_mut(p_mid);
+        let (h, att, g, want) = (&*h, &*att, &*g, *want_argmax);
+        let tap = (&offs_h[..], &*reg_h);
+        tasks.push((h, att, g, tap, 0, 5, u0, 0, p_mid, mx0, am0, want));
+        tasks.push((h, att, g, tap, 5, 10, u1, p_mid, hw, mx1, am1, want));
+    }
+    tasks.into_par_iter().for_each(
+        |(h, att, g, (offs, reg), r0, r1, u, p0, p1, mx, amax, want)| {
+            taps_part(d, g, h, offs, reg, r0, r1, u);
+            channel_max_part(d, att, h, p0, p1, mx, amax, want);
+        },
+    );
+    // Spatial attention, then Conv3b, by image rows.
+    let mut tasks = Vec::with_capacity(2 * jobs.len());
+    for j in jobs.iter_mut() {
+        let S { u, mx, s: sa, .. } = &mut *j.s;
+        let (s0, s1) = sa.split_at_mut(y_mid * n);
+        let (mean, mx) = (&u[9 * hw..], &mx[..]);
+        tasks.push((mean, mx, 0, y_mid, s0));
+        tasks.push((mean, mx, y_mid, n, s1));
+    }
+    tasks
+        .into_par_iter()
+        .for_each(|(mean, mx, y0, y1, out)| spatial_att_part(d, p, mean, mx, y0, y1, out));
+    let mut tasks = Vec::with_capacity(2 * jobs.len());
+    for j in jobs.iter_mut() {
+        let (z0, z1) = j.z.split_at_mut(y_mid * n);
+        let (u, sa) = (&j.s.u[..], &j.s.s[..]);
+        tasks.push((u, sa, 0, y_mid, z0));
+        tasks.push((u, sa, y_mid, n, z1));
+    }
+    tasks
+        .into_par_iter()
+        .for_each(|(u, sa, y0, y1, z)| conv3b_part(d, p, u, sa, y0, y1, z));
+}
+
+/// Conv1a's padded input and taps, read by both halves.
+struct Conv1<'a> {
+    xpad: &'a [f32],
+    b1: &'a [f32],
+    offs: &'a [usize],
+    reg: &'a Region,
+}
+
+/// One range of channels' pooled descriptors.
+struct Pools<'a> {
+    avg: &'a mut [f32],
+    max: &'a mut [f32],
+    argmax: &'a mut [usize],
+}
+
+/// The frame padded into `s.xpad` and Conv1a's bias gathered (before either half runs).
+#[inline(always)]
+fn prepare(d: &Dims, p: &EncParams, frame: &[f32], s: &mut SpatialScratch) {
+    pad_frame(d, frame, s);
+    for c in 0..d.c {
+        s.b1[c] = p.w1aug[c * d.k1 + d.k1 - 1];
+    }
+}
+
+/// Conv1a + ReLU + BN for channels `c0..c1` (`pre`, `h` and the pools hold those channels
+/// only) and the channel pools: Conv1a from the padded frame, or the `kept` pre-activations
+/// (every channel).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn conv_bn(
+    d: &Dims,
+    p: &EncParams,
+    conv: &Conv1<'_>,
+    kept: Option<&[f32]>,
+    c0: usize,
+    c1: usize,
+    pre: &mut [f32],
+    h: &mut [f32],
+    pools: &mut Pools<'_>,
+    want_argmax: bool,
+) {
+    let hw = d.hw;
+    let pre_all: &[f32] = match kept {
+        Some(k) => &k[c0 * hw..c1 * hw],
+        None => {
+            rows::fwd(
+                pre,
+                hw,
+                &p.w1aug[c0 * d.k1..c1 * d.k1],
+                d.k1,
+                c1 - c0,
+                conv.xpad,
+                conv.offs,
+                conv.reg,
+                Some(&conv.b1[c0..c1]),
+                false,
+            );
+            pre
+        }
+    };
+    for i in 0..c1 - c0 {
+        let ch = c0 + i;
         let (a, b) = (p.bn_a[ch], p.bn_b[ch]);
-        let pre = &pre_all[ch * hw..(ch + 1) * hw];
-        let h = &mut s.h[ch * hw..(ch + 1) * hw];
-        let (sum, best) = bn_relu(pre, h, a, b);
-        s.avg_c[ch] = sum / hw as f32;
-        s.max_c[ch] = best;
+        let pr = &pre_all[i * hw..(i + 1) * hw];
+        let hc = &mut h[i * hw..(i + 1) * hw];
+        let (sum, best) = bn_relu(pr, hc, a, b);
+        pools.avg[i] = sum / hw as f32;
+        pools.max[i] = best;
         // Where the max is (first on ties), for the backward pass only.
-        s.argmax_c[ch] = if s.want_argmax {
-            first_index_of(h, best)
+        pools.argmax[i] = if want_argmax {
+            first_index_of(hc, best)
         } else {
             0
         };
     }
-    // Channel attention: the shared MLP on the average- and max-pooled descriptors.
+}
+
+/// Channel attention: the shared MLP on the average- and max-pooled descriptors; then `G
+/// = [w3 * att; att / C]`.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn attention(
+    d: &Dims,
+    p: &EncParams,
+    avg: &[f32],
+    max: &[f32],
+    hid_avg: &mut [f32],
+    hid_max: &mut [f32],
+    att: &mut [f32],
+    g: &mut [f32],
+) {
+    let c = d.c;
     let mlp = |x: &[f32], hid: &mut [f32], out: &mut [f32], accumulate: bool| {
         for j in 0..d.ah {
             let row = &p.fc1[j * c..(j + 1) * c];
@@ -440,35 +720,71 @@ fn forward_imp(
             }
         }
     };
-    mlp(&s.avg_c, &mut s.hid_avg, &mut s.att, false);
-    mlp(&s.max_c, &mut s.hid_max, &mut s.att, true);
-    for a in &mut s.att {
+    mlp(avg, hid_avg, att, false);
+    mlp(max, hid_max, att, true);
+    for a in att.iter_mut() {
         *a = sigmoid(*a);
     }
-    // U = G h: Conv3b's nine taps of the attended maps and their channel mean.
     for ch in 0..c {
         for kk in 0..9 {
-            s.g[kk * c + ch] = p.w3[ch * 9 + kk] * s.att[ch];
+            g[kk * c + ch] = p.w3[ch * 9 + kk] * att[ch];
         }
-        s.g[9 * c + ch] = s.att[ch] / c as f32;
+        g[9 * c + ch] = att[ch] / c as f32;
     }
-    matmul(
-        &mut s.u,
-        hw,
-        Mat::new(&s.g, 10, c),
-        Mat::new(&s.h, c, hw),
-        1.0,
+}
+
+/// Rows `r0..r1` of `U = G h` (Conv3b's nine taps of the attended maps, then their channel
+/// mean) into `u`: a product of [`rows::fwd`] with one tap per channel, which reads `h`
+/// in place (a general matrix product would first pack all of it).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn taps(
+    d: &Dims,
+    g: &[f32],
+    h: &[f32],
+    offs: &[usize],
+    reg: &Region,
+    r0: usize,
+    r1: usize,
+    u: &mut [f32],
+) {
+    let c = d.c;
+    rows::fwd(
+        u,
+        d.hw,
+        &g[r0 * c..r1 * c],
+        c,
+        r1 - r0,
+        h,
+        offs,
+        reg,
+        None,
         false,
     );
-    // The channel max of the attended maps, and (for the backward pass only) which
-    // channel gave it (first on ties).
-    s.mx.fill(f32::NEG_INFINITY);
-    for ch in 0..c {
-        let a = s.att[ch];
-        let h = &s.h[ch * hw..(ch + 1) * hw];
-        if s.want_argmax {
+}
+
+/// The channel max of the attended maps at pixels `p0..p1` (`mx`, `amax` hold those), and
+/// (for the backward pass only) which channel gave it (first on ties).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn channel_max(
+    d: &Dims,
+    att: &[f32],
+    h: &[f32],
+    p0: usize,
+    p1: usize,
+    mx: &mut [f32],
+    amax: &mut [f32],
+    want_argmax: bool,
+) {
+    let hw = d.hw;
+    mx.fill(f32::NEG_INFINITY);
+    for ch in 0..d.c {
+        let a = att[ch];
+        let h = &h[ch * hw + p0..ch * hw + p1];
+        if want_argmax {
             let chf = ch as f32;
-            for ((m, am), &hv) in s.mx.iter_mut().zip(s.amax.iter_mut()).zip(h) {
+            for ((m, am), &hv) in mx.iter_mut().zip(amax.iter_mut()).zip(h) {
                 // A max and a blend, not a select with the stored value: LLVM turns that
                 // into masked stores, which are slow on AMD cores.
                 let (old, v) = (*m, a * hv);
@@ -477,48 +793,71 @@ fn forward_imp(
                 *m = old.max(v);
             }
         } else {
-            for (m, &hv) in s.mx.iter_mut().zip(h) {
+            for (m, &hv) in mx.iter_mut().zip(h) {
                 *m = m.max(a * hv);
             }
         }
     }
-    // Spatial attention: 3x3 conv of [mean, max], sigmoid.
-    s.s.fill(p.sab);
-    for (chn, map) in [&s.u[9 * hw..10 * hw], &s.mx[..]].into_iter().enumerate() {
+}
+
+/// Spatial attention on output rows `y0..y1` (`out` holds those): 3x3 conv of [mean, max],
+/// sigmoid.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn spatial_att(
+    d: &Dims,
+    p: &EncParams,
+    mean: &[f32],
+    mx: &[f32],
+    y0: usize,
+    y1: usize,
+    out: &mut [f32],
+) {
+    let n = d.side;
+    out.fill(p.sab);
+    for (chn, map) in [mean, mx].into_iter().enumerate() {
         for ky in 0..3 {
             for kx in 0..3 {
                 let w = p.sa[chn * 9 + ky * 3 + kx];
                 let (dy, dx) = (ky as isize - 1, kx as isize - 1);
                 let (ylo, yhi) = span(dy, n);
                 let (xlo, xhi) = span(dx, n);
-                for y in ylo..yhi {
+                for y in ylo.max(y0)..yhi.min(y1) {
                     let sy = (y as isize + dy) as usize;
                     let sx0 = (xlo as isize + dx) as usize;
                     let src = &map[sy * n + sx0..sy * n + sx0 + (xhi - xlo)];
-                    for (o, &m) in s.s[y * n + xlo..y * n + xhi].iter_mut().zip(src) {
+                    let o = (y - y0) * n;
+                    for (o, &m) in out[o + xlo..o + xhi].iter_mut().zip(src) {
                         *o += w * m;
                     }
                 }
             }
         }
     }
-    for v in &mut s.s {
+    for v in out.iter_mut() {
         *v = sigmoid(*v);
     }
-    // Conv3b on h2 = h1 * s: Z = b3 + sum over taps of (U_kk * s) shifted.
+}
+
+/// Conv3b on `h2 = h1 * s` for output rows `y0..y1` (`z` holds those): `Z = b3 + sum over
+/// taps of (U_kk * s)` shifted.
+#[inline(always)]
+fn conv3b(d: &Dims, p: &EncParams, u: &[f32], s: &[f32], y0: usize, y1: usize, z: &mut [f32]) {
+    let (n, hw) = (d.side, d.hw);
     z.fill(p.b3);
     for ky in 0..3 {
         for kx in 0..3 {
-            let uk = &s.u[(ky * 3 + kx) * hw..(ky * 3 + kx + 1) * hw];
+            let uk = &u[(ky * 3 + kx) * hw..(ky * 3 + kx + 1) * hw];
             let (dy, dx) = (ky as isize - 1, kx as isize - 1);
             let (ylo, yhi) = span(dy, n);
             let (xlo, xhi) = span(dx, n);
-            for y in ylo..yhi {
+            for y in ylo.max(y0)..yhi.min(y1) {
                 let sy = (y as isize + dy) as usize;
                 let base = sy * n + (xlo as isize + dx) as usize;
                 let len = xhi - xlo;
-                let (us, ss) = (&uk[base..base + len], &s.s[base..base + len]);
-                for ((o, &u), &sv) in z[y * n + xlo..y * n + xhi].iter_mut().zip(us).zip(ss) {
+                let (us, ss) = (&uk[base..base + len], &s[base..base + len]);
+                let o = (y - y0) * n;
+                for ((o, &u), &sv) in z[o + xlo..o + xhi].iter_mut().zip(us).zip(ss) {
                     *o += u * sv;
                 }
             }
@@ -802,7 +1141,103 @@ fn backward_imp(
 
 #[cfg(test)]
 mod tests {
-    use super::fast_exp;
+    use super::*;
+    use crate::config::TrackerNetConfig;
+
+    /// Values in [-1, 1) from a fixed LCG.
+    fn noise(n: usize, seed: u64) -> Vec<f32> {
+        let mut x = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
+        (0..n)
+            .map(|_| {
+                x = x
+                    .wrapping_mul(6_364_136_223_846_793_005)
+                    .wrapping_add(1_442_695_040_888_963_407);
+                (x >> 40) as f32 / (1u64 << 23) as f32 - 1.0
+            })
+            .collect()
+    }
+
+    fn params(d: &Dims) -> EncParams {
+        let mut p = EncParams {
+            w1aug: noise(d.c * d.k1, 1).iter().map(|v| 0.3 * v).collect(),
+            gamma: noise(d.c, 2).iter().map(|v| 1.0 + 0.2 * v).collect(),
+            fc1: noise(d.ah * d.c, 3),
+            fc1b: noise(d.ah, 4),
+            fc2: noise(d.c * d.ah, 5),
+            fc2b: noise(d.c, 6),
+            sa: noise(18, 7),
+            sab: 0.1,
+            w3: noise(d.c * 9, 8),
+            b3: -0.2,
+            ..EncParams::default()
+        };
+        let mu: Vec<f32> = noise(d.c, 9).iter().map(|v| 0.1 * v).collect();
+        let inv: Vec<f32> = noise(d.c, 10).iter().map(|v| 1.5 + v).collect();
+        p.set_stats(&mu, &inv, &noise(d.c, 11));
+        p
+    }
+
+    #[test]
+    fn halves_match_the_whole_frame_bit_for_bit() {
+        let d = Dims::new(&TrackerNetConfig::default());
+        let p = params(&d);
+        let per = d.ci * d.hw;
+        let frames = noise(3 * per, 12);
+        let kept = noise(d.c * d.hw, 13);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        for (count, with_kept) in [(1, false), (3, false), (3, true), (2, true)] {
+            let frame = |i: usize| &frames[i * per..(i + 1) * per];
+            let keep = |i: usize| (with_kept && i == 0).then_some(&kept[..]);
+            let mut whole = Vec::new();
+            for i in 0..count {
+                let mut s = SpatialScratch::new(&d);
+                s.want_argmax = true;
+                let mut z = vec![0f32; d.hw];
+                forward(&d, &p, frame(i), keep(i), &mut s, &mut z);
+                whole.push((s, z));
+            }
+            let mut halves: Vec<(SpatialScratch, Vec<f32>)> = (0..count)
+                .map(|_| {
+                    let mut s = SpatialScratch::new(&d);
+                    s.want_argmax = true;
+                    (s, vec![0f32; d.hw])
+                })
+                .collect();
+            let mut jobs: Vec<FrameJob<'_>> = halves
+                .iter_mut()
+                .enumerate()
+                .map(|(i, (s, z))| FrameJob {
+                    frame: frame(i),
+                    kept: keep(i),
+                    s,
+                    z,
+                })
+                .collect();
+            pool.install(|| forward_halves(&d, &p, &mut jobs));
+            drop(jobs);
+            let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            for ((a, za), (b, zb)) in whole.iter().zip(&halves) {
+                assert!(za.iter().any(|v| *v != 0.0));
+                assert_eq!(bits(za), bits(zb), "Z, {count} frames");
+                for (name, x, y) in [
+                    ("h", &a.h, &b.h),
+                    ("u", &a.u, &b.u),
+                    ("mx", &a.mx, &b.mx),
+                    ("amax", &a.amax, &b.amax),
+                    ("s", &a.s, &b.s),
+                    ("att", &a.att, &b.att),
+                    ("avg", &a.avg_c, &b.avg_c),
+                    ("max", &a.max_c, &b.max_c),
+                ] {
+                    assert_eq!(bits(x), bits(y), "{name}, {count} frames");
+                }
+                assert_eq!(a.argmax_c, b.argmax_c);
+            }
+        }
+    }
 
     #[test]
     fn fast_exp_is_within_a_few_ulp_of_libm() {
