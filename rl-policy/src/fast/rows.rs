@@ -571,17 +571,23 @@ mod avx2 {
         } else {
             4
         };
-        let mut i = 0;
-        while i < m {
-            let mr = (m - i).min(rows);
-            let bias: [f32; 6] = std::array::from_fn(|r| {
-                if r < mr {
-                    bias.map_or(0.0, |b| b[i + r])
-                } else {
-                    0.0
-                }
-            });
-            for &sg in segs {
+        // Each segment's taps in L1 for every block of rows: the row blocks run inside.
+        let blocks: Vec<(usize, usize, [f32; 6])> = (0..m)
+            .step_by(rows)
+            .map(|i| {
+                let mr = (m - i).min(rows);
+                let bias = std::array::from_fn(|r| {
+                    if r < mr {
+                        bias.map_or(0.0, |b| b[i + r])
+                    } else {
+                        0.0
+                    }
+                });
+                (i, mr, bias)
+            })
+            .collect();
+        for &sg in segs {
+            for &(i, mr, bias) in &blocks {
                 // SAFETY: rows i..i + mr exist in `w` and `out` (checked by the caller).
                 unsafe {
                     let o = out.as_mut_ptr().add(i * ldo);
@@ -610,7 +616,6 @@ mod avx2 {
                     }
                 }
             }
-            i += mr;
         }
     }
 
