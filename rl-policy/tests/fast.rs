@@ -282,8 +282,13 @@ fn kept_preactivations_change_no_bit_of_a_training_step() {
     let cfg = TrackerNetConfig::default();
     let state = random_state(&cfg, 41);
     let x = obs_shuffled(&cfg, 9, 42);
+    // A first step on more frames, all kept, leaves the engine's buffer longer than the
+    // second step uses.
+    let x_big = obs_shuffled(&cfg, 14, 43);
     let run = |keep_mb: usize| {
         let f = FastNet::from_state(cfg, &state).unwrap();
+        let first = f.forward(&x_big, BnMode::Train).unwrap();
+        probe(&first, 5).backward().unwrap();
         f.set_options(FastOptions {
             keep_preactivations_mb: keep_mb,
             ..FastOptions::default()
@@ -299,7 +304,8 @@ fn kept_preactivations_change_no_bit_of_a_training_step() {
         v.extend(f.running_stats().0);
         v.into_iter().map(f32::to_bits).collect::<Vec<u32>>()
     };
-    // None kept, the first two distinct frames (1 MiB at 512 KiB a frame), all of them.
+    // None kept, the first two distinct frames (1 MiB at 512 KiB a frame), all of them
+    // (fewer in the second step than in the first).
     let none = run(0);
     for keep_mb in [1, 768] {
         assert!(

@@ -176,17 +176,19 @@ impl Engine {
         v
     }
 
-    /// The buffer for Conv1a's kept pre-activations, `len` values whose contents are
-    /// unspecified (the previous step's, zeros where it grew): its caller overwrites every
-    /// value before reading one. One buffer of its own, so its pages stay mapped from one
-    /// training step to the next.
+    /// The buffer for Conv1a's kept pre-activations, at least `len` values whose contents
+    /// are unspecified (an earlier step's, zeros where it grew): its caller uses the first
+    /// `len` and overwrites every one before reading it. One buffer of its own, which never
+    /// shrinks, so its pages stay mapped and are zeroed only once, however the number of
+    /// kept frames varies from one step to the next.
     pub(super) fn take_pre(&self, len: usize) -> Vec<f32> {
         if len == 0 {
             return Vec::new();
         }
         let mut v = std::mem::take(&mut *lock(&self.pre));
-        v.truncate(len);
-        v.resize(len, 0.0);
+        if v.len() < len {
+            v.resize(len, 0.0);
+        }
         v
     }
 

@@ -12,9 +12,11 @@ pub(super) struct EncSaved {
     pub(super) frames: Frames,
     /// Z of each distinct frame.
     pub(super) z: Vec<f32>,
-    /// Conv1a's pre-activations of the first distinct frames (training mode, within
-    /// [`FastOptions::keep_preactivations_mb`]), `C x hw` each.
+    /// Conv1a's pre-activations of the first `kept` distinct frames (training mode, within
+    /// [`FastOptions::keep_preactivations_mb`]), `C x hw` each, at the start of the
+    /// engine's buffer (which may be longer).
     pub(super) pre: Vec<f32>,
+    pub(super) kept: usize,
     pub(super) enc: EncParams,
 }
 
@@ -125,7 +127,8 @@ impl EncodeOp {
         } else {
             0
         };
-        let mut pre = e.take_pre(kept * per_pre);
+        let mut pre_buf = e.take_pre(kept * per_pre);
+        let pre = &mut pre_buf[..kept * per_pre];
         // Batch-norm statistics: the running ones, or (training) the batch's, each distinct
         // frame weighted by its occurrences.
         if train {
@@ -296,7 +299,8 @@ impl EncodeOp {
             train,
             frames,
             z,
-            pre,
+            pre: pre_buf,
+            kept,
             enc,
         });
         Ok(out)
@@ -318,10 +322,12 @@ impl EncodeOp {
             train,
             frames,
             z,
-            pre,
+            pre: pre_buf,
+            kept,
             enc,
         } = saved;
         let per_pre = d.c * d.hw;
+        let pre = &pre_buf[..kept * per_pre];
         let kept_pre = |u: usize| pre.get(u * per_pre..(u + 1) * per_pre);
         let per_frame = d.ci * d.hw;
         let b = frames.occ.len() / d.f;
@@ -373,7 +379,7 @@ impl EncodeOp {
         for v in [dzu, z] {
             e.give(v);
         }
-        e.give_pre(pre);
+        e.give_pre(pre_buf);
         let count = (b * d.f * d.hw) as f32;
         let w1 = e.layout.r("enc.conv1a.weight").start;
         let b1 = e.layout.r("enc.conv1a.bias").start;
