@@ -10,7 +10,6 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::Dims;
-use super::gemm::{Mat, matmul};
 use super::rows::{self, Region};
 use super::simd::dispatch;
 
@@ -134,8 +133,10 @@ pub(crate) struct SpatialScratch {
     b1: Vec<f32>,
     offs1: Vec<usize>,
     reg1: Region,
-    /// The channels of `h` as the taps of a product over one window of `hw` values.
+    /// The channels of `h` (and the rows of `U`) as the taps of a product over one window
+    /// of `hw` values.
     offs_h: Vec<usize>,
+    offs_u: Vec<usize>,
     reg_h: Region,
     pre: Vec<f32>,
     h: Vec<f32>,
@@ -152,6 +153,8 @@ pub(crate) struct SpatialScratch {
     att: Vec<f32>,
     g: Vec<f32>,
     // Backward only.
+    /// `G` transposed, `C x 10`.
+    gt: Vec<f32>,
     du: Vec<f32>,
     e: Vec<f32>,
     blk: Vec<f32>,
@@ -176,6 +179,7 @@ impl SpatialScratch {
                 .collect(),
             reg1: Region::new(d.side, d.side, d.side, d.side + 2),
             offs_h: (0..c).map(|ch| ch * hw).collect(),
+            offs_u: (0..10).map(|r| r * hw).collect(),
             reg_h: Region::new(1, hw, hw, hw),
             pre: vec![0.0; c * hw],
             h: vec![0.0; c * hw],
@@ -190,6 +194,7 @@ impl SpatialScratch {
             hid_max: vec![0.0; d.ah],
             att: vec![0.0; c],
             g: vec![0.0; 10 * c],
+            gt: vec![0.0; 10 * c],
             du: vec![0.0; 10 * hw],
             e: vec![0.0; c * hw],
             blk: vec![0.0; 2 * c * hw],
@@ -959,13 +964,8 @@ fn backward_imp(
         }
     }
     // U = G h with G = [w3 * att; att / C]: Hd = h dU^T gives dW3 and datt.
-    matmul(
-        &mut s.hd,
-        10,
-        Mat::new(&s.h, c, hw),
-        Mat::new(&s.du, 10, hw).t(),
-        1.0,
-        false,
+    rows::dot(
+        &mut s.hd, 10, &s.h, hw, c, &s.du, &s.offs_u, &s.reg_h, 1.0, false,
     );
     let datt = &mut s.datt;
     for ch in 0..c {
@@ -977,13 +977,13 @@ fn backward_imp(
         datt[ch] = da;
     }
     // dh = G^T dU, then the channel-max path.
-    matmul(
-        &mut s.e,
-        hw,
-        Mat::new(&s.g, 10, c).t(),
-        Mat::new(&s.du, 10, hw),
-        1.0,
-        false,
+    for ch in 0..c {
+        for r in 0..10 {
+            s.gt[ch * 10 + r] = s.g[r * c + ch];
+        }
+    }
+    rows::fwd(
+        &mut s.e, hw, &s.gt, 10, c, &s.du, &s.offs_u, &s.reg_h, None, false,
     );
     for q in 0..hw {
         let ch = s.amax[q] as usize;
