@@ -572,22 +572,16 @@ mod avx2 {
             4
         };
         // Each segment's taps in L1 for every block of rows: the row blocks run inside.
-        let blocks: Vec<(usize, usize, [f32; 6])> = (0..m)
-            .step_by(rows)
-            .map(|i| {
+        for &sg in segs {
+            for i in (0..m).step_by(rows) {
                 let mr = (m - i).min(rows);
-                let bias = std::array::from_fn(|r| {
+                let bias: [f32; 6] = std::array::from_fn(|r| {
                     if r < mr {
                         bias.map_or(0.0, |b| b[i + r])
                     } else {
                         0.0
                     }
                 });
-                (i, mr, bias)
-            })
-            .collect();
-        for &sg in segs {
-            for &(i, mr, bias) in &blocks {
                 // SAFETY: rows i..i + mr exist in `w` and `out` (checked by the caller).
                 unsafe {
                     let o = out.as_mut_ptr().add(i * ldo);

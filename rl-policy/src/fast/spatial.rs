@@ -315,9 +315,10 @@ fn sigmoid(x: f32) -> f32 {
     1.0 / (1.0 + fast_exp(-x))
 }
 
-/// The frame into the interior of `s.xpad` (its zero border stays).
+/// The frame into the interior of `s.xpad` (its zero border stays) and Conv1a's bias (the
+/// last column of `w1aug`) into `s.b1`: what Conv1a reads, before any of its channels run.
 #[inline(always)]
-fn pad_frame(d: &Dims, frame: &[f32], s: &mut SpatialScratch) {
+fn prepare(d: &Dims, w1aug: &[f32], frame: &[f32], s: &mut SpatialScratch) {
     let (n, hw) = (d.side, d.hw);
     let np = n + 2;
     for ch in 0..d.ci {
@@ -326,16 +327,16 @@ fn pad_frame(d: &Dims, frame: &[f32], s: &mut SpatialScratch) {
             s.xpad[dst..dst + n].copy_from_slice(&frame[ch * hw + y * n..ch * hw + (y + 1) * n]);
         }
     }
+    for c in 0..d.c {
+        s.b1[c] = w1aug[c * d.k1 + d.k1 - 1];
+    }
 }
 
 /// Conv1a (3x3, zero padding 1) with its bias, straight from the padded frame, into `out`
 /// (`C x hw`) or, without it, into `s.pre`.
 #[inline(always)]
 fn conv1a(d: &Dims, w1aug: &[f32], frame: &[f32], s: &mut SpatialScratch, out: Option<&mut [f32]>) {
-    pad_frame(d, frame, s);
-    for c in 0..d.c {
-        s.b1[c] = w1aug[c * d.k1 + d.k1 - 1];
-    }
+    prepare(d, w1aug, frame, s);
     let dst = match out {
         Some(o) => o,
         None => &mut s.pre[..],
@@ -414,7 +415,7 @@ fn forward_imp(
     z: &mut [f32],
 ) {
     let (c, hw, n) = (d.c, d.hw, d.side);
-    prepare(d, p, frame, s);
+    prepare(d, &p.w1aug, frame, s);
     let S {
         xpad,
         b1,
@@ -498,7 +499,7 @@ pub(crate) fn forward_halves(d: &Dims, p: &EncParams, jobs: &mut [FrameJob<'_>])
     let (c, hw, n) = (d.c, d.hw, d.side);
     let (c_mid, p_mid, y_mid) = (c / 2, hw / 2, n / 2);
     for j in jobs.iter_mut() {
-        prepare(d, p, j.frame, j.s);
+        prepare(d, &p.w1aug, j.frame, j.s);
     }
     // Conv1a + ReLU + BN, by channels.
     let mut tasks = Vec::with_capacity(2 * jobs.len());
@@ -539,12 +540,6 @@ pub(crate) fn forward_halves(d: &Dims, p: &EncParams, jobs: &mut [FrameJob<'_>])
         };
         let want = *want_argmax;
         tasks.push((conv, j.kept, 0, c_mid, pre0, h0, pools0, want));
-        let conv = Conv1 {
-            xpad,
-            b1,
-            offs: offs1,
-            reg: reg1,
-        };
         tasks.push((conv, j.kept, c_mid, c, pre1, h1, pools1, want));
     }
     tasks
@@ -618,6 +613,7 @@ pub(crate) fn forward_halves(d: &Dims, p: &EncParams, jobs: &mut [FrameJob<'_>])
 }
 
 /// Conv1a's padded input and taps, read by both halves.
+#[derive(Clone, Copy)]
 struct Conv1<'a> {
     xpad: &'a [f32],
     b1: &'a [f32],
@@ -630,15 +626,6 @@ struct Pools<'a> {
     avg: &'a mut [f32],
     max: &'a mut [f32],
     argmax: &'a mut [usize],
-}
-
-/// The frame padded into `s.xpad` and Conv1a's bias gathered (before either half runs).
-#[inline(always)]
-fn prepare(d: &Dims, p: &EncParams, frame: &[f32], s: &mut SpatialScratch) {
-    pad_frame(d, frame, s);
-    for c in 0..d.c {
-        s.b1[c] = p.w1aug[c * d.k1 + d.k1 - 1];
-    }
 }
 
 /// Conv1a + ReLU + BN for channels `c0..c1` (`pre`, `h` and the pools hold those channels
@@ -1188,13 +1175,17 @@ mod tests {
             .num_threads(2)
             .build()
             .unwrap();
-        for (count, with_kept) in [(1, false), (3, false), (3, true), (2, true)] {
+        let cases = [(1, false), (3, false), (3, true), (2, true)];
+        // For the backward pass (argmax recorded) and forward only (batch-1 inference).
+        for ((count, with_kept), want_argmax) in
+            cases.into_iter().flat_map(|c| [(c, true), (c, false)])
+        {
             let frame = |i: usize| &frames[i * per..(i + 1) * per];
             let keep = |i: usize| (with_kept && i == 0).then_some(&kept[..]);
             let mut whole = Vec::new();
             for i in 0..count {
                 let mut s = SpatialScratch::new(&d);
-                s.want_argmax = true;
+                s.want_argmax = want_argmax;
                 let mut z = vec![0f32; d.hw];
                 forward(&d, &p, frame(i), keep(i), &mut s, &mut z);
                 whole.push((s, z));
@@ -1202,7 +1193,7 @@ mod tests {
             let mut halves: Vec<(SpatialScratch, Vec<f32>)> = (0..count)
                 .map(|_| {
                     let mut s = SpatialScratch::new(&d);
-                    s.want_argmax = true;
+                    s.want_argmax = want_argmax;
                     (s, vec![0f32; d.hw])
                 })
                 .collect();
