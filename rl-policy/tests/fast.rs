@@ -518,6 +518,64 @@ fn the_rollout_cache_gives_the_uncached_result_and_notices_new_weights() {
     }
 }
 
+/// Windows of `f` frames over `streams` streams of `frames`, stream `e` at `t + e`.
+fn windows(cfg: &TrackerNetConfig, frames: &[Vec<f32>], streams: usize, t: usize) -> Tensor {
+    let f = cfg.frames;
+    let v: Vec<f32> = (0..streams)
+        .flat_map(|e| (0..f).flat_map(move |k| frames[(t + 3 * e + k) % frames.len()].clone()))
+        .collect();
+    let s = cfg.image_size;
+    Tensor::from_vec(v, (streams, f, cfg.channels, s, s), &Device::Cpu).unwrap()
+}
+
+#[test]
+fn the_rollout_cache_gives_the_uncached_result_while_frames_come_and_go() {
+    let cfg = TrackerNetConfig::default();
+    let state = random_state(&cfg, 5);
+    let cached = FastNet::from_state(cfg, &state).unwrap();
+    let plain = FastNet::from_state(cfg, &state).unwrap();
+    plain.set_options(FastOptions {
+        cache_frames: false,
+        ..FastOptions::default()
+    });
+    let mut rng = ChaCha8Rng::seed_from_u64(6);
+    let n = cfg.channels * cfg.image_size * cfg.image_size;
+    let frames: Vec<Vec<f32>> = (0..40)
+        .map(|_| (0..n).map(|_| rng.random::<f32>()).collect())
+        .collect();
+    // Rolling windows (two frames of three held over), a jump (nothing held), a batch
+    // far smaller than the cache's slots (they are packed), and a larger one again.
+    let calls = [
+        (4, 0),
+        (4, 1),
+        (4, 2),
+        (4, 9),
+        (4, 10),
+        (1, 11),
+        (1, 12),
+        (6, 12),
+        (6, 13),
+    ];
+    for (i, &(streams, t)) in calls.iter().enumerate() {
+        let x = windows(&cfg, &frames, streams, t);
+        let got = vals(
+            cached
+                .forward(&x, BnMode::Eval)
+                .unwrap()
+                .z
+                .as_ref()
+                .unwrap(),
+        );
+        let want = vals(plain.forward(&x, BnMode::Eval).unwrap().z.as_ref().unwrap());
+        assert!(
+            got.iter()
+                .zip(&want)
+                .all(|(a, b)| a.to_bits() == b.to_bits()),
+            "call {i}: the cached maps differ"
+        );
+    }
+}
+
 #[test]
 fn checkpoints_round_trip_between_the_engines() {
     let cfg = TrackerNetConfig::default();

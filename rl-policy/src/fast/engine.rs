@@ -1,6 +1,7 @@
 //! The engine behind a [`FastNet`]: per-worker scratch, the rollout frame cache, and the
 //! forward and backward sweeps over chunks of frames and samples.
 
+use super::simd::dispatch;
 #[allow(unused_imports)]
 use super::*;
 
@@ -10,14 +11,98 @@ pub(super) struct Worker {
     pub(super) tp: TemporalScratch,
 }
 
-/// Z of recently encoded frames, for rollouts (evaluation mode only).
+/// Z of recently encoded frames, for rollouts (evaluation mode only): the distinct frames of
+/// the last call, each in a slot that it keeps while every call holds it again, so a
+/// rollout step copies in only its new frames.
 #[derive(Default)]
 pub(super) struct FrameCache {
     /// The encoder's parameters and batch-norm statistics the entries were made with.
     pub(super) key: Vec<u32>,
+    /// Slot `j`'s frame, `per_frame` values.
     pub(super) frames: Vec<f32>,
+    /// Slot `j`'s Z, `hw` values.
     pub(super) z: Vec<f32>,
+    /// Slot `j`'s frame hash; `None`: the slot is free.
+    pub(super) hash: Vec<Option<u64>>,
+    /// Occupied slots by frame hash.
     pub(super) index: HashMap<u64, Vec<usize>>,
+}
+
+impl FrameCache {
+    /// Which slot holds `frame` (hash `h`), bit for bit.
+    pub(super) fn find(&self, h: u64, frame: &[f32]) -> Option<usize> {
+        let per = frame.len();
+        self.index
+            .get(&h)
+            .into_iter()
+            .flatten()
+            .copied()
+            .find(|&j| same_bits(&self.frames[j * per..(j + 1) * per], frame))
+    }
+
+    /// Leaves the cache holding exactly this call's distinct frames: the slots `hit` (by
+    /// the call's frames found in them) stay as they are, every other slot is freed, and
+    /// each `(frame, hash, z)` of `new` goes into a free slot. When the slots outnumber the
+    /// call's frames by more than two to one, they are packed first. Frames hold `per`
+    /// values, Z `hw`.
+    #[allow(clippy::type_complexity)]
+    pub(super) fn refill(
+        &mut self,
+        hit: &[usize],
+        new: &[(&[f32], u64, &[f32])],
+        (per, hw): (usize, usize),
+    ) {
+        let slots = self.hash.len();
+        let mut keep = vec![false; slots];
+        hit.iter().for_each(|&j| keep[j] = true);
+        if slots > 2 * (hit.len() + new.len()).max(8) {
+            let kept: Vec<usize> = (0..slots).filter(|&j| keep[j]).collect();
+            let frames: Vec<f32> = kept
+                .iter()
+                .flat_map(|&j| self.frames[j * per..(j + 1) * per].iter().copied())
+                .collect();
+            let z: Vec<f32> = kept
+                .iter()
+                .flat_map(|&j| self.z[j * hw..(j + 1) * hw].iter().copied())
+                .collect();
+            self.hash = kept.iter().map(|&j| self.hash[j]).collect();
+            (self.frames, self.z) = (frames, z);
+            keep = vec![true; kept.len()];
+        }
+        let mut free: Vec<usize> = (0..keep.len()).rev().filter(|&j| !keep[j]).collect();
+        for &j in &free {
+            self.hash[j] = None;
+        }
+        let mut at: Vec<Option<usize>> = vec![None; keep.len()];
+        for (i, &(_, h, _)) in new.iter().enumerate() {
+            let j = free.pop().unwrap_or_else(|| {
+                self.hash.push(None);
+                at.push(None);
+                self.hash.len() - 1
+            });
+            self.hash[j] = Some(h);
+            at[j] = Some(i);
+        }
+        let n = self.hash.len();
+        self.frames.resize(n * per, 0.0);
+        self.z.resize(n * hw, 0.0);
+        self.frames
+            .par_chunks_mut(per.max(1))
+            .zip(self.z.par_chunks_mut(hw.max(1)))
+            .zip(at.par_iter())
+            .for_each(|((f, z), a)| {
+                if let Some(i) = *a {
+                    f.copy_from_slice(new[i].0);
+                    z.copy_from_slice(new[i].2);
+                }
+            });
+        self.index.clear();
+        for (j, h) in self.hash.iter().enumerate() {
+            if let Some(h) = *h {
+                self.index.entry(h).or_default().push(j);
+            }
+        }
+    }
 }
 
 pub(super) struct Engine {
@@ -67,9 +152,14 @@ fn transpose(x: &[f32], rows: usize, cols: usize) -> Vec<f32> {
     t
 }
 
-/// Whether `a` and `b` hold the same bits (a cache key compare: unlike `==` on floats,
-/// NaN matches itself and -0 does not match 0), in blocks that vectorise.
-pub(super) fn same_bits(a: &[f32], b: &[f32]) -> bool {
+dispatch! {
+    /// Whether `a` and `b` hold the same bits (a cache key compare: unlike `==` on floats,
+    /// NaN matches itself and -0 does not match 0), in blocks that vectorise.
+    pub(super) fn same_bits => same_bits_imp(a: &[f32], b: &[f32]) -> bool
+}
+
+#[inline(always)]
+fn same_bits_imp(a: &[f32], b: &[f32]) -> bool {
     const L: usize = 64;
     a.len() == b.len()
         && a.chunks(L).zip(b.chunks(L)).all(|(x, y)| {
@@ -80,24 +170,41 @@ pub(super) fn same_bits(a: &[f32], b: &[f32]) -> bool {
         })
 }
 
-pub(super) fn frame_hash(x: &[f32]) -> u64 {
-    let mut h = [
-        0x9E37_79B9_7F4A_7C15u64,
-        0xC2B2_AE3D_27D4_EB4F,
-        0x1656_67B1_9E37_79F9,
-        0x27D4_EB2F_1656_67C5,
-    ];
-    for (i, chunk) in x.chunks(4).enumerate() {
-        for (j, v) in chunk.iter().enumerate() {
-            h[j] = (h[j] ^ v.to_bits() as u64)
-                .wrapping_mul(0x100_0000_01B3)
-                .rotate_left(17);
-        }
-        if i % 64 == 63 {
-            h[0] = h[0].wrapping_add(h[3]);
+dispatch! {
+    /// A 64-bit hash of `x`'s bits, the key of a frame whose every hit is then confirmed
+    /// by [`same_bits`]: 32 independent 32-bit lanes (multiplies that vectorise), folded
+    /// with the length and the tail.
+    pub(super) fn frame_hash => frame_hash_imp(x: &[f32]) -> u64
+}
+
+#[inline(always)]
+fn frame_hash_imp(x: &[f32]) -> u64 {
+    const L: usize = 32;
+    let mut h: [u32; L] =
+        std::array::from_fn(|l| 0x9E37_79B9 ^ (l as u32).wrapping_mul(0x85EB_CA6B));
+    let mut it = x.chunks_exact(L);
+    for c in &mut it {
+        for l in 0..L {
+            h[l] = (h[l] ^ c[l].to_bits())
+                .wrapping_mul(0x2C1B_3C6D)
+                .rotate_left(13);
         }
     }
-    h[0] ^ h[1].rotate_left(7) ^ h[2].rotate_left(23) ^ h[3].rotate_left(41)
+    let mix = |acc: u64, v: u32| {
+        (acc ^ v as u64)
+            .wrapping_mul(0x100_0000_01B3)
+            .rotate_left(29)
+    };
+    let mut acc = mix(0xCBF2_9CE4_8422_2325, x.len() as u32);
+    for v in h
+        .into_iter()
+        .chain(it.remainder().iter().map(|v| v.to_bits()))
+    {
+        acc = mix(acc, v);
+    }
+    acc ^= acc >> 33;
+    acc = acc.wrapping_mul(0xFF51_AFD7_ED55_8CCD);
+    acc ^ (acc >> 29)
 }
 
 impl Engine {

@@ -198,7 +198,8 @@ impl EncodeOp {
         }
         // Z of every distinct frame: from the rollout cache where it holds the frame.
         let mut z = e.take(nu * d.hw);
-        let mut have = vec![false; nu];
+        // The cache slot holding each distinct frame.
+        let mut slot: Vec<Option<usize>> = vec![None; nu];
         let mut hashes = Vec::new();
         if use_cache {
             let mut key: Vec<u32> = flat[e.enc_range.clone()]
@@ -216,15 +217,12 @@ impl EncodeOp {
             hashes = std::mem::take(&mut frames.hash);
             let cache = &*cache;
             z.par_chunks_mut(d.hw)
-                .zip(have.par_iter_mut())
+                .zip(slot.par_iter_mut())
                 .enumerate()
                 .for_each(|(u, (zu, hit))| {
-                    for &j in cache.index.get(&hashes[u]).into_iter().flatten() {
-                        if same_bits(&cache.frames[j * per_frame..(j + 1) * per_frame], frame(u)) {
-                            zu.copy_from_slice(&cache.z[j * d.hw..(j + 1) * d.hw]);
-                            *hit = true;
-                            break;
-                        }
+                    *hit = cache.find(hashes[u], frame(u));
+                    if let Some(j) = *hit {
+                        zu.copy_from_slice(&cache.z[j * d.hw..(j + 1) * d.hw]);
                     }
                 });
         }
@@ -235,7 +233,7 @@ impl EncodeOp {
         let mut todo: Vec<(usize, &mut [f32])> = z
             .chunks_mut(d.hw)
             .enumerate()
-            .filter(|(u, _)| !have[*u])
+            .filter(|(u, _)| slot[*u].is_none())
             .collect();
         let kept_pre = |u: usize| pre.get(u * per_pre..(u + 1) * per_pre);
         let encode = |part: &mut [(usize, &mut [f32])]| {
@@ -275,20 +273,12 @@ impl EncodeOp {
         }
         drop(todo);
         if use_cache {
-            let mut cache = lock(&e.cache);
-            let cache = &mut *cache;
-            cache.index.clear();
-            for (u, &h) in hashes.iter().enumerate() {
-                cache.index.entry(h).or_default().push(u);
-            }
-            cache.frames.resize(nu * per_frame, 0.0);
-            cache
-                .frames
-                .par_chunks_mut(per_frame)
-                .enumerate()
-                .for_each(|(u, dst)| dst.copy_from_slice(frame(u)));
-            cache.z.clear();
-            cache.z.extend_from_slice(&z);
+            let hit: Vec<usize> = slot.iter().flatten().copied().collect();
+            let new: Vec<(&[f32], u64, &[f32])> = (0..nu)
+                .filter(|&u| slot[u].is_none())
+                .map(|u| (frame(u), hashes[u], &z[u * d.hw..(u + 1) * d.hw]))
+                .collect();
+            lock(&e.cache).refill(&hit, &new, (per_frame, d.hw));
         }
         // Every sample's frames, expanded from the distinct ones.
         let mut out = vec![0f32; b * d.f * d.hw];

@@ -8,7 +8,7 @@
 use std::sync::Arc;
 
 use super::Dims;
-use super::gemm::{Mat, matmul};
+use super::gemm::{Mat, affine_few, matmul};
 use super::rows;
 use super::simd::dispatch;
 
@@ -439,9 +439,14 @@ fn frames_of(d: &Dims, src: ZSrc<'_>, s: usize, t: &mut [f32]) {
     }
 }
 
-/// `y (S x out) = x (S x in) W^T + b`, row-major `W (out x in)`.
+/// `y (S x out) = x (S x in) W^T + b`, row-major `W (out x in)`: a few samples (inference)
+/// read `W` in place, a training chunk packs it once for the blocked product.
 #[inline(always)]
 fn linear(y: &mut [f32], x: &[f32], w: &[f32], b: &[f32], s: usize, inp: usize, out: usize) {
+    if s <= FEW_SAMPLES {
+        affine_few(y, x, w, b, s, inp, out);
+        return;
+    }
     matmul(
         y,
         out,
@@ -456,6 +461,9 @@ fn linear(y: &mut [f32], x: &[f32], w: &[f32], b: &[f32], s: usize, inp: usize, 
         }
     }
 }
+
+/// Chunks of at most this many samples take [`affine_few`] in [`linear`].
+const FEW_SAMPLES: usize = 8;
 
 /// [`rows::fwd_t`] over two bands of the output window's rows on two threads, each into
 /// its buffer, then into `out` (`m x ldo`); false where that kernel does not run.
