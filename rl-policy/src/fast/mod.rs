@@ -86,6 +86,10 @@ pub(crate) struct Dims {
     ci: usize,
     side: usize,
     hw: usize,
+    /// Channel stride of the encoder's maps `h`: `hw` plus one cache line, so a pixel's
+    /// channels (read together by `U = G h` and the channel max) do not all fall into one
+    /// set of the L1 cache, as they do at a stride of 16 KB (64 x 64 frames).
+    lh: usize,
     c: usize,
     ah: usize,
     k1: usize,
@@ -112,6 +116,7 @@ impl Dims {
             ci: cfg.channels,
             side: cfg.image_size,
             hw: cfg.image_size * cfg.image_size,
+            lh: cfg.image_size * cfg.image_size + 16,
             c: cfg.encoder_channels,
             ah: cfg.attention_hidden,
             k1: cfg.channels * 9 + 1,

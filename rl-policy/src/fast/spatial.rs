@@ -178,11 +178,11 @@ impl SpatialScratch {
                 .map(|r| (r / 9) * (d.side + 2) * (d.side + 2) + (r % 9 / 3) * (d.side + 2) + r % 3)
                 .collect(),
             reg1: Region::new(d.side, d.side, d.side, d.side + 2),
-            offs_h: (0..c).map(|ch| ch * hw).collect(),
+            offs_h: (0..c).map(|ch| ch * d.lh).collect(),
             offs_u: (0..10).map(|r| r * hw).collect(),
             reg_h: Region::new(1, hw, hw, hw),
             pre: vec![0.0; c * hw],
-            h: vec![0.0; c * hw],
+            h: vec![0.0; c * d.lh],
             u: vec![0.0; 10 * hw],
             mx: vec![0.0; hw],
             amax: vec![0.0; hw],
@@ -524,7 +524,7 @@ pub(crate) fn forward_halves(d: &Dims, p: &EncParams, jobs: &mut [FrameJob<'_>])
             reg: reg1,
         };
         let (pre0, pre1) = pre.split_at_mut(c_mid * hw);
-        let (h0, h1) = h.split_at_mut(c_mid * hw);
+        let (h0, h1) = h.split_at_mut(c_mid * d.lh);
         let (a0, a1) = avg_c.split_at_mut(c_mid);
         let (m0, m1) = max_c.split_at_mut(c_mid);
         let (i0, i1) = argmax_c.split_at_mut(c_mid);
@@ -668,7 +668,7 @@ fn conv_bn(
         let ch = c0 + i;
         let (a, b) = (p.bn_a[ch], p.bn_b[ch]);
         let pr = &pre_all[i * hw..(i + 1) * hw];
-        let hc = &mut h[i * hw..(i + 1) * hw];
+        let hc = &mut h[i * d.lh..i * d.lh + hw];
         let (sum, best) = bn_relu(pr, hc, a, b);
         pools.avg[i] = sum / hw as f32;
         pools.max[i] = best;
@@ -769,11 +769,10 @@ fn channel_max(
     amax: &mut [f32],
     want_argmax: bool,
 ) {
-    let hw = d.hw;
     mx.fill(f32::NEG_INFINITY);
     for ch in 0..d.c {
         let a = att[ch];
-        let h = &h[ch * hw + p0..ch * hw + p1];
+        let h = &h[ch * d.lh + p0..ch * d.lh + p1];
         if want_argmax {
             let chf = ch as f32;
             for ((m, am), &hv) in mx.iter_mut().zip(amax.iter_mut()).zip(h) {
@@ -952,7 +951,7 @@ fn backward_imp(
     }
     // U = G h with G = [w3 * att; att / C]: Hd = h dU^T gives dW3 and datt.
     rows::dot(
-        &mut s.hd, 10, &s.h, hw, c, &s.du, &s.offs_u, &s.reg_h, 1.0, false,
+        &mut s.hd, 10, &s.h, d.lh, c, &s.du, &s.offs_u, &s.reg_h, 1.0, false,
     );
     let datt = &mut s.datt;
     for ch in 0..c {
@@ -976,7 +975,7 @@ fn backward_imp(
         let ch = s.amax[q] as usize;
         let g = dmap_max[q];
         s.e[ch * hw + q] += s.att[ch] * g;
-        datt[ch] += s.h[ch * hw + q] * g;
+        datt[ch] += s.h[ch * d.lh + q] * g;
     }
     // Channel attention: att = sigmoid(mlp(avg) + mlp(max)).
     for ch in 0..c {
