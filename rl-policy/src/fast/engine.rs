@@ -264,8 +264,8 @@ impl Engine {
         lock(&self.workers).push(w);
     }
 
-    /// A zeroed buffer of `len` values, reusing a pooled one where one is large enough.
-    pub(super) fn take(&self, len: usize) -> Vec<f32> {
+    /// The smallest pooled buffer of at least `len` values' capacity, or a new one.
+    fn pick(&self, len: usize) -> Vec<f32> {
         let mut pool = lock(&self.pool);
         let pick = pool
             .iter()
@@ -273,12 +273,26 @@ impl Engine {
             .filter(|(_, v)| v.capacity() >= len)
             .min_by_key(|(_, v)| v.capacity())
             .map(|(i, _)| i);
-        let mut v = match pick {
+        match pick {
             Some(i) => pool.swap_remove(i),
             None => Vec::with_capacity(len),
-        };
-        drop(pool);
+        }
+    }
+
+    /// A zeroed buffer of `len` values, reusing a pooled one where one is large enough.
+    pub(super) fn take(&self, len: usize) -> Vec<f32> {
+        let mut v = self.pick(len);
         v.clear();
+        v.resize(len, 0.0);
+        v
+    }
+
+    /// [`Engine::take`] without the zeroing: `len` values whose contents are unspecified
+    /// (an earlier call's, zeros where the buffer grew), for a caller that writes every
+    /// one before it reads any.
+    pub(super) fn take_dirty(&self, len: usize) -> Vec<f32> {
+        let mut v = self.pick(len);
+        v.truncate(len);
         v.resize(len, 0.0);
         v
     }

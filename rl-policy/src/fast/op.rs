@@ -197,7 +197,8 @@ impl EncodeOp {
             enc.set_stats(&mu, &inv, &beta);
         }
         // Z of every distinct frame: from the rollout cache where it holds the frame.
-        let mut z = e.take(nu * d.hw);
+        // Every distinct frame's Z comes from the cache or the encoder below.
+        let mut z = e.take_dirty(nu * d.hw);
         // The cache slot holding each distinct frame.
         let mut slot: Vec<Option<usize>> = vec![None; nu];
         let mut hashes = Vec::new();
@@ -280,11 +281,29 @@ impl EncodeOp {
                 .collect();
             lock(&e.cache).refill(&hit, &new, (per_frame, d.hw));
         }
-        // Every sample's frames, expanded from the distinct ones.
-        let mut out = vec![0f32; b * d.f * d.hw];
-        out.par_chunks_mut(d.hw)
+        // Every sample's frames, expanded from the distinct ones, into a buffer that is not
+        // zeroed first.
+        let n_out = b * d.f * d.hw;
+        assert_eq!(
+            frames.occ.len(),
+            b * d.f,
+            "one distinct frame per (sample, frame)"
+        );
+        let mut out: Vec<f32> = Vec::with_capacity(n_out);
+        out.spare_capacity_mut()[..n_out]
+            .par_chunks_mut(d.hw)
             .zip(frames.occ.par_iter())
-            .for_each(|(dst, &u)| dst.copy_from_slice(&z[u * d.hw..(u + 1) * d.hw]));
+            .for_each(|(dst, &u)| {
+                let src = &z[u * d.hw..(u + 1) * d.hw];
+                // SAFETY: `dst` and `src` are `d.hw` values each and cannot overlap (`dst` is
+                // the new vector's spare capacity).
+                unsafe {
+                    std::ptr::copy_nonoverlapping(src.as_ptr(), dst.as_mut_ptr().cast(), d.hw)
+                };
+            });
+        // SAFETY: the chunks above, one per (sample, frame) (`frames.occ` has `b * f`
+        // entries), wrote all `n_out` values.
+        unsafe { out.set_len(n_out) };
         *lock(&self.saved) = Some(EncSaved {
             train,
             frames,
@@ -425,7 +444,8 @@ impl HeadOp {
         }
         let b = zs.len() / per_obs;
         // The temporal encoder and the heads.
-        let mut acts = TActs::with(d, b, &mut |n| e.take(n));
+        // The forward pass writes every activation.
+        let mut acts = TActs::with(d, b, &mut |n| e.take_dirty(n));
         let tp = e.tparams(flat);
         {
             let zref = temporal::ZSrc { z: zs };

@@ -220,18 +220,37 @@ fn span(d: isize, n: usize) -> (usize, usize) {
     }
 }
 
-/// `h = relu(pre) * a + b`; returns `(sum h, max h)`. Three simple sweeps over a row that
-/// sits in L1, each of which vectorises.
+/// `h = relu(pre) * a + b`; returns `(sum h, max h)`, in one sweep with 16 lanes each: the
+/// same sums and maxima, in the same order, as [`lane_sum`] of `h` and a max in 16 lanes.
 #[inline(always)]
 fn bn_relu(pre: &[f32], h: &mut [f32], a: f32, b: f32) -> (f32, f32) {
-    for (o, &p) in h.iter_mut().zip(pre) {
+    const L: usize = 16;
+    let mut sum = [0f32; L];
+    let mut max = [f32::NEG_INFINITY; L];
+    let mut hc = h.chunks_exact_mut(L);
+    let mut pc = pre.chunks_exact(L);
+    for (o, p) in (&mut hc).zip(&mut pc) {
+        for l in 0..L {
+            let v = p[l].max(0.0) * a + b;
+            o[l] = v;
+            sum[l] += v;
+            max[l] = max[l].max(v);
+        }
+    }
+    let tail = hc.into_remainder();
+    for (o, &p) in tail.iter_mut().zip(pc.remainder()) {
         *o = p.max(0.0) * a + b;
     }
-    (lane_sum(h), lane_max(h))
+    let s = sum.iter().sum::<f32>() + tail.iter().sum::<f32>();
+    let m = max
+        .iter()
+        .chain(tail.iter())
+        .fold(f32::NEG_INFINITY, |m, &v| m.max(v));
+    (s, m)
 }
 
-/// Max in 16 lanes.
-#[inline(always)]
+/// Max in 16 lanes (what [`bn_relu`] computes in its sweep).
+#[cfg(test)]
 fn lane_max(x: &[f32]) -> f32 {
     const L: usize = 16;
     let mut acc = [f32::NEG_INFINITY; L];
@@ -1129,6 +1148,20 @@ fn backward_imp(
 mod tests {
     use super::*;
     use crate::config::TrackerNetConfig;
+
+    #[test]
+    fn the_one_sweep_batch_norm_gives_the_three_sweeps_bit_for_bit() {
+        for n in [0, 5, 16, 37, 4096] {
+            let pre = noise(n, n as u64 + 3);
+            let (a, b) = (1.37, -0.21);
+            let mut h = vec![f32::NAN; n];
+            let (sum, max) = bn_relu(&pre, &mut h, a, b);
+            let want: Vec<f32> = pre.iter().map(|&p| p.max(0.0) * a + b).collect();
+            assert!(h.iter().zip(&want).all(|(x, y)| x.to_bits() == y.to_bits()));
+            assert_eq!(sum.to_bits(), lane_sum(&want).to_bits(), "{n}");
+            assert_eq!(max.to_bits(), lane_max(&want).to_bits(), "{n}");
+        }
+    }
 
     /// Values in [-1, 1) from a fixed LCG.
     fn noise(n: usize, seed: u64) -> Vec<f32> {

@@ -89,7 +89,7 @@ pub(crate) struct TActs {
 }
 
 impl TActs {
-    /// Zeroed activations for `b` samples, buffers from `take`.
+    /// Activations for `b` samples, buffers from `take`.
     pub fn with(d: &Dims, b: usize, take: &mut dyn FnMut(usize) -> Vec<f32>) -> Self {
         Self {
             a4: take(b * d.tc * d.n4a * d.n4a),
