@@ -10,7 +10,10 @@ on the figures `examples/bench_fast.rs` times, written as JSON for it to compare
   `rl_policy::train_step::bench_step` (MSE on actions and value, BCE-with-logits on Z, MSE on
   W), 640 independent observations, batch norm in train mode.
 
-Inputs are float `(B, 3, 3, 64, 64)` in [0, 1], the Rust engine's input.
+Inputs are float `(B, 3, 3, 64, 64)` in [0, 1], the Rust engine's input. The training step
+is timed first, then batch 64, then batch 1, so that both run right before
+`bench_fast`, which times batch 1 first: the two sides of those ratios meet the same
+stretch of a machine whose speed moves within minutes.
 """
 
 from __future__ import annotations
@@ -78,17 +81,6 @@ def main() -> None:
         "parameters": net.parameter_count(),
     }
 
-    net.eval()
-    with torch.no_grad():
-        x1, x64 = obs(1), obs(64)
-        for _ in range(10):
-            fwd(x1)
-            fwd(x64)
-        b1 = timed(lambda: fwd(x1), args.reps, 50)
-        b64 = timed(lambda: fwd(x64), args.reps, 5)
-    result["infer_b1"] = {"latency_ms_median": 1e3 * statistics.median(b1)}
-    result["infer_b64"] = {"median_s": statistics.median(b64)}
-
     net.train()
     b = args.train_batch
     x = obs(b)
@@ -114,6 +106,18 @@ def main() -> None:
         step()
     tr = timed(step, args.reps, 1)
     result[f"train_b{b}"] = {"median_s": statistics.median(tr), "items_per_s_median": b / statistics.median(tr)}
+
+    net.eval()
+    with torch.no_grad():
+        x1, x64 = obs(1), obs(64)
+        for _ in range(10):
+            fwd(x1)
+            fwd(x64)
+        b64 = timed(lambda: fwd(x64), args.reps, 5)
+        b1 = timed(lambda: fwd(x1), args.reps, 50)
+    result["infer_b1"] = {"latency_ms_median": 1e3 * statistics.median(b1)}
+    result["infer_b64"] = {"median_s": statistics.median(b64)}
+
     result["peak_mem_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(result, indent=2))
