@@ -196,8 +196,8 @@ impl EncodeOp {
             drop(run);
             enc.set_stats(&mu, &inv, &beta);
         }
-        // Z of every distinct frame: from the rollout cache where it holds the frame.
-        // Every distinct frame's Z comes from the cache or the encoder below.
+        // Z of every distinct frame: from the rollout cache where it holds the frame, from
+        // the encoder below otherwise (every value written, so the buffer is not zeroed).
         let mut z = e.take_dirty(nu * d.hw);
         // The cache slot holding each distinct frame.
         let mut slot: Vec<Option<usize>> = vec![None; nu];
