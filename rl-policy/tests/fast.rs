@@ -247,6 +247,44 @@ fn forward_and_gradients_match_the_reference_in_eval_mode() {
 }
 
 #[test]
+fn conv4b_in_the_frequency_domain_gives_the_direct_result_within_rounding() {
+    let cfg = TrackerNetConfig::default();
+    let state = random_state(&cfg, 11);
+    let f = FastNet::from_state(cfg, &state).unwrap();
+    let x = obs(&cfg, 6, true, 12);
+    let run = |spectral: bool| {
+        f.set_options(FastOptions {
+            cache_frames: false,
+            spectral_conv4b: spectral,
+            ..FastOptions::default()
+        });
+        f.forward(&x, BnMode::Eval).unwrap()
+    };
+    let (direct, spectral) = (run(false), run(true));
+    for (name, a, e) in [
+        ("mean", &spectral.mean, &direct.mean),
+        ("value", &spectral.value, &direct.value),
+        (
+            "w",
+            spectral.w.as_ref().unwrap(),
+            direct.w.as_ref().unwrap(),
+        ),
+    ] {
+        let e_ = rel(&vals(a), &vals(e), 1e-3);
+        assert!(e_ < 1e-5, "{name} differs by {e_:e} (relative)");
+    }
+    // Where the frequency-domain path runs (AVX2 + FMA), the two really are different sums.
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+        let (a, b) = (
+            vals(spectral.w.as_ref().unwrap()),
+            vals(direct.w.as_ref().unwrap()),
+        );
+        assert!(a.iter().zip(&b).any(|(x, y)| x.to_bits() != y.to_bits()));
+    }
+}
+
+#[test]
 fn forward_and_gradients_match_the_reference_in_train_mode() {
     compare(TrackerNetConfig::default(), 5, false, BnMode::Train, true);
 }

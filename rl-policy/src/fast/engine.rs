@@ -2,6 +2,7 @@
 //! forward and backward sweeps over chunks of frames and samples.
 
 use super::simd::dispatch;
+use super::spectral::{self, Spectrum};
 #[allow(unused_imports)]
 use super::*;
 
@@ -133,6 +134,9 @@ pub(super) struct Conv4Weights {
     pub(super) w4a_eff: Arc<Vec<f32>>,
     pub(super) w4a_t: Arc<Vec<f32>>,
     pub(super) w4b_t: Arc<Vec<f32>>,
+    /// Conv4b's kernels in the frequency domain, made on first use (`None` inside where
+    /// the channel counts do not allow it).
+    pub(super) w4b_hat: Option<Option<Arc<Spectrum>>>,
 }
 
 pub(super) fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
@@ -329,7 +333,8 @@ impl Engine {
         }
     }
 
-    pub(super) fn tparams<'a>(&self, flat: &'a [f32]) -> TParams<'a> {
+    /// The temporal part's weights; `spectral` adds Conv4b's in the frequency domain.
+    pub(super) fn tparams<'a>(&self, flat: &'a [f32], spectral: bool) -> TParams<'a> {
         let g = |n: &str| &flat[self.layout.r(n)];
         let (raw4a, raw4b) = (g("conv4a.weight"), g("conv4b.weight"));
         let mut conv4 = lock(&self.conv4);
@@ -345,15 +350,24 @@ impl Engine {
                 w4a_t: Arc::new(transpose(&w4a_eff, d.tc, d.f * d.k * d.k)),
                 w4a_eff: Arc::new(w4a_eff),
                 w4b_t: Arc::new(transpose(raw4b, d.wc, d.tc * d.k * d.k)),
+                w4b_hat: None,
             });
         }
-        let c = conv4.as_ref().expect("set above");
+        let c = conv4.as_mut().expect("set above");
+        let w4b_hat = if spectral && spectral::available() {
+            c.w4b_hat
+                .get_or_insert_with(|| Spectrum::new(&self.d, raw4b).map(Arc::new))
+                .clone()
+        } else {
+            None
+        };
         TParams {
             w4a_eff: c.w4a_eff.clone(),
             w4a_t: c.w4a_t.clone(),
             b4a: g("conv4a.bias"),
             w4b: raw4b,
             w4b_t: c.w4b_t.clone(),
+            w4b_hat,
             b4b: g("conv4b.bias"),
             fc1: g("fc1.weight"),
             fc1b: g("fc1.bias"),

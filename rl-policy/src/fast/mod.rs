@@ -34,6 +34,7 @@ mod engine;
 mod frames;
 mod op;
 mod spatial;
+mod spectral;
 mod temporal;
 
 use std::collections::{BTreeMap, HashMap};
@@ -161,6 +162,11 @@ pub struct FastOptions {
     /// Conv1a for those frames; frames beyond it recompute it. 0 recomputes always. The
     /// results are the same either way.
     pub keep_preactivations_mb: usize,
+    /// In evaluation mode, run Conv4b in the frequency domain (module `spectral`): 1.27 M
+    /// multiply-adds per sample instead of 4.72 M at Table A1's sizes, equal to the direct
+    /// convolution up to rounding (within 1e-5 of its scale). Off, evaluation runs the
+    /// direct convolution of training mode.
+    pub spectral_conv4b: bool,
 }
 
 impl Default for FastOptions {
@@ -169,6 +175,7 @@ impl Default for FastOptions {
             share_frames: true,
             cache_frames: true,
             keep_preactivations_mb: 768,
+            spectral_conv4b: true,
         }
     }
 }
@@ -321,6 +328,7 @@ impl Actor for FastNet {
             self.flat.as_tensor(),
             HeadOp {
                 engine: self.engine.clone(),
+                spectral: mode == BnMode::Eval && lock(&self.engine.options).spectral_conv4b,
                 saved: Mutex::new(None),
             },
         )?;

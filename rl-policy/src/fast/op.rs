@@ -38,6 +38,8 @@ pub(super) struct EncodeOp {
 /// flat_w)`, the mean, the value and W of each sample.
 pub(super) struct HeadOp {
     pub(super) engine: Arc<Engine>,
+    /// Conv4b in the frequency domain (evaluation mode; see [`FastOptions`]).
+    pub(super) spectral: bool,
     pub(super) saved: Mutex<Option<HeadSaved>>,
 }
 
@@ -446,7 +448,7 @@ impl HeadOp {
         // The temporal encoder and the heads.
         // The forward pass writes every activation.
         let mut acts = TActs::with(d, b, &mut |n| e.take_dirty(n));
-        let tp = e.tparams(flat);
+        let tp = e.tparams(flat, self.spectral);
         {
             let zref = temporal::ZSrc { z: zs };
             let per = forward_chunk(b);
@@ -501,7 +503,7 @@ impl HeadOp {
             gv[s] = row[d.a];
             gw[s * d.flat_w..(s + 1) * d.flat_w].copy_from_slice(&row[d.a + 1..]);
         }
-        let tp = e.tparams(flat);
+        let tp = e.tparams(flat, false);
         let zref = temporal::ZSrc { z };
         let na = d.tc * d.n4a * d.n4a;
         let mut dz_samples = vec![0f32; b * d.f * d.hw];

@@ -480,6 +480,12 @@ fn forward_imp(
 use SpatialScratch as S;
 
 dispatch! {
+    /// [`bn_relu`] on one channel, compiled on its own: inlined into the encoder's large
+    /// functions its accumulators were spilled to the stack on every step.
+    fn bn_relu_channel => bn_relu(pre: &[f32], h: &mut [f32], a: f32, b: f32) -> (f32, f32)
+}
+
+dispatch! {
     fn conv_bn_part => conv_bn(d: &Dims, p: &EncParams, conv: &Conv1<'_>, kept: Option<&[f32]>, c0: usize, c1: usize, pre: &mut [f32], h: &mut [f32], pools: &mut Pools<'_>, want_argmax: bool)
 }
 
@@ -688,7 +694,7 @@ fn conv_bn(
         let (a, b) = (p.bn_a[ch], p.bn_b[ch]);
         let pr = &pre_all[i * hw..(i + 1) * hw];
         let hc = &mut h[i * d.lh..i * d.lh + hw];
-        let (sum, best) = bn_relu(pr, hc, a, b);
+        let (sum, best) = bn_relu_channel(pr, hc, a, b);
         pools.avg[i] = sum / hw as f32;
         pools.max[i] = best;
         // Where the max is (first on ties), for the backward pass only.

@@ -11,6 +11,7 @@ use super::Dims;
 use super::gemm::{Mat, affine_few, matmul};
 use super::rows;
 use super::simd::dispatch;
+use super::spectral::{self, SpectralScratch, Spectrum};
 
 dispatch! {
     /// Forward pass for a chunk of samples (see `forward_imp`).
@@ -32,6 +33,8 @@ pub(crate) struct TParams<'a> {
     pub w4b: &'a [f32],
     /// Conv4b's weights transposed, `(tc k k) x wc`, for [`rows::fwd_t`].
     pub w4b_t: Arc<Vec<f32>>,
+    /// Conv4b's kernels in the frequency domain, where it runs there (evaluation).
+    pub w4b_hat: Option<Arc<Spectrum>>,
     pub b4b: &'a [f32],
     pub fc1: &'a [f32],
     pub fc1b: &'a [f32],
@@ -143,6 +146,8 @@ pub(crate) struct TemporalScratch {
     bands4a: [rows::Region; 2],
     bands4b: [rows::Region; 2],
     band_out: [Vec<f32>; 2],
+    /// Conv4b in the frequency domain.
+    spec: SpectralScratch,
     // Per chunk of samples.
     dm: Vec<f32>,
     d1: Vec<f32>,
@@ -190,6 +195,7 @@ impl TemporalScratch {
                 rows::Region::band(d.nw / 2, d.nw, d.nw, d.n4a),
             ],
             band_out: [0, 1].map(|_| vec![0.0; (d.tc * na).max(d.wc * d.nw * d.nw)]),
+            spec: SpectralScratch::default(),
             dm: vec![0.0; chunk * d.a],
             d1: vec![0.0; chunk * d.h1],
             d0: vec![0.0; chunk * d.h0],
@@ -513,6 +519,8 @@ fn forward_imp(
     // A lone sample (batch-1 inference) has its two convolutions split by rows over two
     // threads; each output is the same sum either way.
     let split = count == 1 && rayon::current_num_threads() > 1;
+    // Conv4b in the frequency domain for the whole chunk at once, after every Conv4a.
+    let spectral = p.w4b_hat.is_some() && spectral::available();
     for i in 0..count {
         to_planes(d, z, s0 + i, &mut sc.planes);
         let a4 = &mut acts.a4[i * d.tc * na..(i + 1) * d.tc * na];
@@ -538,9 +546,12 @@ fn forward_imp(
         for v in a4.iter_mut() {
             *v = v.max(0.0);
         }
+        if spectral {
+            continue;
+        }
+        let w = &mut acts.w[i * d.flat_w..(i + 1) * d.flat_w];
         sc.pad[..d.tc * na].copy_from_slice(a4);
         sc.pad[d.tc * na..].fill(0.0);
-        let w = &mut acts.w[i * d.flat_w..(i + 1) * d.flat_w];
         let (nwn, reg) = (d.nw * d.nw, &sc.reg4b);
         let (bands, outs) = (&sc.bands4b, &mut sc.band_out);
         let (pad, offs) = (&sc.pad, &sc.offs4b);
@@ -560,6 +571,17 @@ fn forward_imp(
                 false,
             );
         }
+        for v in w.iter_mut() {
+            *v = fast_tanh(*v);
+        }
+    }
+    if let Some(sp) = p.w4b_hat.as_deref().filter(|_| spectral) {
+        let (a4, w) = (
+            &acts.a4[..count * d.tc * na],
+            &mut acts.w[..count * d.flat_w],
+        );
+        let done = spectral::conv(sp, a4, count, p.b4b, w, &mut sc.spec);
+        debug_assert!(done, "available() was checked");
         for v in w.iter_mut() {
             *v = fast_tanh(*v);
         }
