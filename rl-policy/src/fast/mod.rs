@@ -17,6 +17,8 @@
 //!   how often it occurs, so the result is the reference's;
 //! - in rollouts, the frames of the previous call are kept with their Z, so each step
 //!   encodes only its new frame;
+//! - in evaluation mode, Conv4b (the largest product: 4.72 M multiply-adds per sample)
+//!   runs in the frequency domain, 1.27 M (module `spectral`, AVX2 + FMA);
 //! - matrix products go through `gemm` with its AVX-512 kernels (runtime dispatch);
 //! - work is split into fixed chunks (of samples, of frames) run on rayon's pool and
 //!   reduced in chunk order, so results do not depend on the thread count or scheduling.
