@@ -1,6 +1,7 @@
 #![allow(missing_docs)]
 //! The fast engine: batch-1 inference with and without the rollout frame cache, a batch of
-//! 16 rollout observations, and a training step on 64 samples in runs of 32 steps and on
+//! 16 rollout observations (with Conv4b in the frequency domain, the default, and direct),
+//! and a training step on 64 samples in runs of 32 steps and on
 //! 64 consecutive steps in shuffled order (a plain shuffle's overlapping stacks, grouped by
 //! content; the 640-sample figures, with PyTorch's beside them: `--example bench_fast`).
 
@@ -32,6 +33,17 @@ fn inference(c: &mut Criterion) {
     g.throughput(Throughput::Elements(16));
     let mut t = 0;
     g.bench_function("batch_16_rollout_cached", |b| {
+        b.iter(|| {
+            t = (t + 1) % steps.len();
+            net.forward(&steps[t], BnMode::Eval).unwrap()
+        })
+    });
+    // The same calls with Conv4b's direct convolution (the frequency domain's gain beside).
+    net.set_options(FastOptions {
+        spectral_conv4b: false,
+        ..FastOptions::default()
+    });
+    g.bench_function("batch_16_rollout_cached_direct_conv4b", |b| {
         b.iter(|| {
             t = (t + 1) % steps.len();
             net.forward(&steps[t], BnMode::Eval).unwrap()

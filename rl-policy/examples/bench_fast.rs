@@ -4,7 +4,7 @@
 //!
 //! `cargo run --release -p rl-policy --example bench_fast -- [--train-batch 640]
 //! [--chunk-len 32] [--envs 16] [--reps 5] [--torch-json FILE]... [--b1-only | --rollout-only
-//! | --train-only]`
+//! | --train-only | --conv4b-ab]`
 //!
 //! - batch-1 inference: one 3-frame observation, nothing cached (every frame encoded), and
 //!   again with the rollout cache (one new frame per call), on rayon's pool (as many
@@ -14,7 +14,10 @@
 //! - the training step: forward + backward + Adam on the stand-in loss of the PyTorch
 //!   bench, minibatch `--train-batch`, made of runs of `--chunk-len` consecutive steps
 //!   (frames shared) and of independent observations (nothing shared: PyTorch's work);
-//! - the process's peak resident memory after all of it.
+//! - the process's peak resident memory after all of it;
+//! - with `--conv4b-ab`, only the cached rollout with Conv4b in the frequency domain and
+//!   direct (`FastOptions::spectral_conv4b`), in alternating rounds, and the median of
+//!   the rounds' ratios.
 //!
 //! With `--torch-json` (files written by `scripts/torch_bench.py`, run just before on the
 //! same machine) it prints the ratios, and when one of them is torch.compile's the last
@@ -203,6 +206,40 @@ fn main() -> Result<()> {
         Ok(median(r))
     };
     if args.has("--b1-only") {
+        return Ok(());
+    }
+    if args.has("--conv4b-ab") {
+        // Conv4b in the frequency domain against the direct convolution, in alternating
+        // rounds of the cached rollout: the machine's drift cancels in each round's ratio.
+        let mut s = Streams::new(&cfg, envs, 3);
+        let steps = 40;
+        let xs: Vec<Tensor> = (0..steps).map(|_| s.next(&cfg)).collect::<Result<_>>()?;
+        let (mut spec, mut direct, mut gain) = (Vec::new(), Vec::new(), Vec::new());
+        for _ in 0..reps {
+            let mut secs = [0f64; 2];
+            for (k, on) in [true, false].into_iter().enumerate() {
+                net.set_options(FastOptions {
+                    spectral_conv4b: on,
+                    ..FastOptions::default()
+                });
+                net.act(&xs[0], Sampling::Stochastic, &mut rng)?;
+                let t = Instant::now();
+                for x in &xs {
+                    net.act(x, Sampling::Stochastic, &mut rng)?;
+                }
+                secs[k] = t.elapsed().as_secs_f64();
+            }
+            spec.push((steps * envs) as f64 / secs[0]);
+            direct.push((steps * envs) as f64 / secs[1]);
+            gain.push(secs[1] / secs[0]);
+        }
+        net.set_options(FastOptions::default());
+        println!(
+            "rollout_spectral_obs_per_s={:.0} rollout_direct_obs_per_s={:.0} spectral_gain={:.3} (medians of {reps} alternating rounds; gain: per-round ratio)",
+            median(spec),
+            median(direct),
+            median(gain)
+        );
         return Ok(());
     }
     let rollout_cached = rollout(true)?;
