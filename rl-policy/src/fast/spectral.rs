@@ -11,8 +11,9 @@
 //! `1 / n^2` folded in) is computed once per weight change, in `f64`.
 //!
 //! The sums differ from the direct convolution's by rounding only (tested within 1e-5 of
-//! the output's scale); the same code runs on every CPU, with the same operations in the
-//! same order, so the result does not depend on the instruction set.
+//! the output's scale). The kernels are AVX2 + FMA intrinsics; on other CPUs, and with
+//! the portable kernels forced, the direct convolution runs instead, so evaluation there
+//! rounds differently.
 
 // Kernels index several parallel arrays with one counter.
 #![allow(clippy::needless_range_loop)]
@@ -48,7 +49,7 @@ pub(crate) struct Spectrum {
     khat: Vec<f32>,
 }
 
-/// Per-sample buffers of [`conv`].
+/// Buffers of [`conv`], grown to the largest chunk seen.
 #[derive(Debug, Default)]
 pub(crate) struct SpectralScratch {
     t: Vec<f32>,
