@@ -118,6 +118,41 @@ fn main() -> Result<()> {
     );
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
 
+    if args.has("--conv4b-ab") {
+        // Conv4b in the frequency domain against the direct convolution, in alternating
+        // rounds of the cached rollout: the machine's drift cancels in each round's ratio.
+        let mut s = Streams::new(&cfg, envs, 3);
+        let steps = 40;
+        let xs: Vec<Tensor> = (0..steps).map(|_| s.next(&cfg)).collect::<Result<_>>()?;
+        let (mut spec, mut direct, mut gain) = (Vec::new(), Vec::new(), Vec::new());
+        for _ in 0..reps {
+            let mut secs = [0f64; 2];
+            for (k, on) in [true, false].into_iter().enumerate() {
+                net.set_options(FastOptions {
+                    spectral_conv4b: on,
+                    ..FastOptions::default()
+                });
+                net.act(&xs[0], Sampling::Stochastic, &mut rng)?;
+                let t = Instant::now();
+                for x in &xs {
+                    net.act(x, Sampling::Stochastic, &mut rng)?;
+                }
+                secs[k] = t.elapsed().as_secs_f64();
+            }
+            spec.push((steps * envs) as f64 / secs[0]);
+            direct.push((steps * envs) as f64 / secs[1]);
+            gain.push(secs[1] / secs[0]);
+        }
+        net.set_options(FastOptions::default());
+        println!(
+            "rollout_spectral_obs_per_s={:.0} rollout_direct_obs_per_s={:.0} spectral_gain={:.3} (medians of {reps} alternating rounds; gain: per-round ratio)",
+            median(spec),
+            median(direct),
+            median(gain)
+        );
+        return Ok(());
+    }
+
     // The training step.
     let train = |chunk: usize| -> Result<f64> {
         let mut opt = adam(&net, 5e-5)?;
@@ -206,40 +241,6 @@ fn main() -> Result<()> {
         Ok(median(r))
     };
     if args.has("--b1-only") {
-        return Ok(());
-    }
-    if args.has("--conv4b-ab") {
-        // Conv4b in the frequency domain against the direct convolution, in alternating
-        // rounds of the cached rollout: the machine's drift cancels in each round's ratio.
-        let mut s = Streams::new(&cfg, envs, 3);
-        let steps = 40;
-        let xs: Vec<Tensor> = (0..steps).map(|_| s.next(&cfg)).collect::<Result<_>>()?;
-        let (mut spec, mut direct, mut gain) = (Vec::new(), Vec::new(), Vec::new());
-        for _ in 0..reps {
-            let mut secs = [0f64; 2];
-            for (k, on) in [true, false].into_iter().enumerate() {
-                net.set_options(FastOptions {
-                    spectral_conv4b: on,
-                    ..FastOptions::default()
-                });
-                net.act(&xs[0], Sampling::Stochastic, &mut rng)?;
-                let t = Instant::now();
-                for x in &xs {
-                    net.act(x, Sampling::Stochastic, &mut rng)?;
-                }
-                secs[k] = t.elapsed().as_secs_f64();
-            }
-            spec.push((steps * envs) as f64 / secs[0]);
-            direct.push((steps * envs) as f64 / secs[1]);
-            gain.push(secs[1] / secs[0]);
-        }
-        net.set_options(FastOptions::default());
-        println!(
-            "rollout_spectral_obs_per_s={:.0} rollout_direct_obs_per_s={:.0} spectral_gain={:.3} (medians of {reps} alternating rounds; gain: per-round ratio)",
-            median(spec),
-            median(direct),
-            median(gain)
-        );
         return Ok(());
     }
     let rollout_cached = rollout(true)?;

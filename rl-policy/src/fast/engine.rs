@@ -134,9 +134,8 @@ pub(super) struct Conv4Weights {
     pub(super) w4a_eff: Arc<Vec<f32>>,
     pub(super) w4a_t: Arc<Vec<f32>>,
     pub(super) w4b_t: Arc<Vec<f32>>,
-    /// Conv4b's kernels in the frequency domain, made on first use (`None` inside where
-    /// the channel counts do not allow it).
-    pub(super) w4b_hat: Option<Option<Arc<Spectrum>>>,
+    /// Conv4b's kernels in the frequency domain, made on first use.
+    pub(super) w4b_hat: Option<Arc<Spectrum>>,
 }
 
 pub(super) fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
@@ -354,13 +353,12 @@ impl Engine {
             });
         }
         let c = conv4.as_mut().expect("set above");
-        let w4b_hat = if spectral && spectral::available() {
-            c.w4b_hat
-                .get_or_insert_with(|| Spectrum::new(&self.d, raw4b).map(Arc::new))
-                .clone()
-        } else {
-            None
-        };
+        let spectral = spectral && spectral::available();
+        // `Spectrum::new` returns at once where it cannot be made, so trying again is free.
+        if spectral && c.w4b_hat.is_none() {
+            c.w4b_hat = Spectrum::new(&self.d, raw4b).map(Arc::new);
+        }
+        let w4b_hat = if spectral { c.w4b_hat.clone() } else { None };
         TParams {
             w4a_eff: c.w4a_eff.clone(),
             w4a_t: c.w4a_t.clone(),

@@ -1151,7 +1151,7 @@ fn backward_imp(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::config::TrackerNetConfig;
 
@@ -1170,7 +1170,7 @@ mod tests {
     }
 
     /// Values in [-1, 1) from a fixed LCG.
-    fn noise(n: usize, seed: u64) -> Vec<f32> {
+    pub(crate) fn noise(n: usize, seed: u64) -> Vec<f32> {
         let mut x = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
         (0..n)
             .map(|_| {

@@ -72,11 +72,17 @@ fn table(rows: usize, cols: usize, n: usize, f: impl Fn(f64) -> f64) -> Vec<f32>
 }
 
 impl Spectrum {
-    /// The transform of Conv4b's weights (`wc x tc x k x k`); `None` where the channel
-    /// counts are not whole vectors (the direct convolution runs there).
+    /// The transform of Conv4b's weights (`wc x tc x k x k`); `None` where the CPU lacks
+    /// AVX2 or FMA, or the channel counts are not whole vectors (the direct convolution
+    /// runs there). A `Spectrum` is thus proof that [`conv`] can run.
     pub(crate) fn new(d: &Dims, w4b: &[f32]) -> Option<Self> {
         let (n, k, ci, co) = (d.n4a, d.k, d.tc, d.wc);
-        if !ci.is_multiple_of(L) || !co.is_multiple_of(L) || co > 2 * L || n < k {
+        if !cpu_has_kernels()
+            || !ci.is_multiple_of(L)
+            || !co.is_multiple_of(L)
+            || co > 2 * L
+            || n < k
+        {
             return None;
         }
         let nv = n / 2 + 1;
@@ -149,9 +155,7 @@ impl Spectrum {
 }
 
 /// Conv4b on `count` samples: `out (count x co x nw^2) = bias + conv(a (count x ci x
-/// n^2))`, with AVX2 and FMA; false (nothing written) on CPUs without them or with the
-/// portable kernels forced, where the caller runs the direct convolution. The samples
-/// share each frequency's pass over the kernels' transform.
+/// n^2))`. The samples share each frequency's pass over the kernels' transform.
 pub(crate) fn conv(
     sp: &Spectrum,
     a: &[f32],
@@ -159,14 +163,14 @@ pub(crate) fn conv(
     bias: &[f32],
     out: &mut [f32],
     sc: &mut SpectralScratch,
-) -> bool {
+) {
     let Spectrum {
         n, nv, nw, ci, co, ..
     } = *sp;
     let (per_in, per_out) = (ci * n * n, co * nw * nw);
     assert!(a.len() >= count * per_in && out.len() >= count * per_out && bias.len() >= co);
     #[cfg(target_arch = "x86_64")]
-    if available() {
+    {
         let nb = n * nv;
         let grow = |v: &mut Vec<f32>, len: usize| {
             if v.len() < len {
@@ -180,8 +184,9 @@ pub(crate) fn conv(
         grow(&mut sc.p, nw * nv * 2 * co);
         grow(&mut sc.y, nw * nw * co);
         let (fs, os) = (nb * 2 * ci, nb * 2 * co);
-        // SAFETY (the block): the CPU has AVX2 and FMA, and every buffer has the length its
-        // step reads or writes (sized above and in `Spectrum::new`).
+        // SAFETY (the blocks below): a `Spectrum` exists only where the CPU has AVX2 and
+        // FMA, and every buffer has the length its step reads or writes (sized above and
+        // in `Spectrum::new`).
         for s in 0..count {
             channels_last(
                 &a[s * per_in..(s + 1) * per_in],
@@ -204,22 +209,28 @@ pub(crate) fn conv(
             let dst = &mut out[s * per_out..(s + 1) * per_out];
             channels_first(&sc.y[..nw * nw * co], co, bias, dst);
         }
-        return true;
     }
-    let _ = (a, bias, out, sc);
-    false
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let _ = (a, bias, out, sc);
+        unreachable!("a Spectrum is made only on x86-64 with AVX2 and FMA");
+    }
 }
 
-/// Whether [`conv`] runs here.
-pub(crate) fn available() -> bool {
+/// Whether the CPU has what [`conv`]'s kernels need.
+fn cpu_has_kernels() -> bool {
     #[cfg(target_arch = "x86_64")]
     {
-        !super::simd::portable_kernels()
-            && std::is_x86_feature_detected!("avx2")
-            && std::is_x86_feature_detected!("fma")
+        std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma")
     }
     #[cfg(not(target_arch = "x86_64"))]
     false
+}
+
+/// Whether Conv4b runs in the frequency domain here: the CPU has the kernels and the
+/// portable kernels are not forced.
+pub(crate) fn available() -> bool {
+    !super::simd::portable_kernels() && cpu_has_kernels()
 }
 
 /// `t[p][c] = a[c][p]` for `c < ci` (a multiple of `L`), 8 x 8 blocks at a time.
@@ -265,14 +276,23 @@ mod avx2 {
 
     use super::{L, Spectrum};
 
-    /// Runs `$blk::<G>` for blocks of at most 4 of `$total` outputs from `$at`.
+    /// Calls `$blk::<G>(args)` for blocks of `G` <= 4 of `$total` outputs, `$a0` the
+    /// first of each.
     macro_rules! blocks {
-        ($total:expr, |$a0:ident, $g:ident| $call:expr) => {{
+        ($total:expr, |$a0:ident| $blk:ident($($arg:expr),*)) => {{
             let mut $a0 = 0;
             while $a0 < $total {
-                let $g = ($total - $a0).min(4);
-                $call;
-                $a0 += $g;
+                let g = ($total - $a0).min(4);
+                // SAFETY: the caller's bounds and enabled features hold for each block.
+                unsafe {
+                    match g {
+                        4 => $blk::<4>($($arg),*),
+                        3 => $blk::<3>($($arg),*),
+                        2 => $blk::<2>($($arg),*),
+                        _ => $blk::<1>($($arg),*),
+                    }
+                }
+                $a0 += g;
             }
         }};
     }
@@ -284,17 +304,7 @@ mod avx2 {
         assert!(t.len() >= n * n * ci && r.len() >= n * nv * 2 * ci);
         for y in 0..n {
             for cb in (0..ci).step_by(L) {
-                blocks!(nv, |v0, g| {
-                    // SAFETY: in bounds by the assert; the features are enabled.
-                    unsafe {
-                        match g {
-                            4 => rows_forward_block::<4>(sp, t, r, y, cb, v0),
-                            3 => rows_forward_block::<3>(sp, t, r, y, cb, v0),
-                            2 => rows_forward_block::<2>(sp, t, r, y, cb, v0),
-                            _ => rows_forward_block::<1>(sp, t, r, y, cb, v0),
-                        }
-                    }
-                });
+                blocks!(nv, |v0| rows_forward_block(sp, t, r, y, cb, v0));
             }
         }
     }
@@ -350,18 +360,9 @@ mod avx2 {
         assert!(tc.len() >= na * nb && ts.len() >= na * nb && nc.is_multiple_of(L));
         for v in 0..nv {
             for cb in (0..nc).step_by(L) {
-                blocks!(na, |a0, g| {
-                    let args = (src, &mut *dst, nb, nv, nc, tc, ts, v, cb, a0);
-                    // SAFETY: in bounds by the asserts; the features are enabled.
-                    unsafe {
-                        match g {
-                            4 => columns_block::<4>(args),
-                            3 => columns_block::<3>(args),
-                            2 => columns_block::<2>(args),
-                            _ => columns_block::<1>(args),
-                        }
-                    }
-                });
+                blocks!(na, |a0| columns_block((
+                    src, &mut *dst, nb, nv, nc, tc, ts, v, cb, a0
+                )));
             }
         }
     }
@@ -495,17 +496,7 @@ mod avx2 {
         assert!(p.len() >= nw * nv * 2 * co && out.len() >= nw * nw * co);
         for y in 0..nw {
             for cb in (0..co).step_by(L) {
-                blocks!(nw, |x0, g| {
-                    // SAFETY: in bounds by the assert; the features are enabled.
-                    unsafe {
-                        match g {
-                            4 => rows_inverse_block::<4>(sp, p, out, y, cb, x0),
-                            3 => rows_inverse_block::<3>(sp, p, out, y, cb, x0),
-                            2 => rows_inverse_block::<2>(sp, p, out, y, cb, x0),
-                            _ => rows_inverse_block::<1>(sp, p, out, y, cb, x0),
-                        }
-                    }
-                });
+                blocks!(nw, |x0| rows_inverse_block(sp, p, out, y, cb, x0));
             }
         }
     }
@@ -554,18 +545,7 @@ mod avx2 {
 mod tests {
     use super::*;
     use crate::config::TrackerNetConfig;
-
-    fn noise(n: usize, seed: u64) -> Vec<f32> {
-        let mut x = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
-        (0..n)
-            .map(|_| {
-                x = x
-                    .wrapping_mul(6_364_136_223_846_793_005)
-                    .wrapping_add(1_442_695_040_888_963_407);
-                ((x >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
-            })
-            .collect()
-    }
+    use crate::fast::spatial::tests::noise;
 
     /// The valid correlation, summed in `f64`.
     fn direct(d: &Dims, w: &[f32], a: &[f32], bias: &[f32]) -> Vec<f64> {
@@ -606,11 +586,15 @@ mod tests {
                 .map(|v| v.max(0.0))
                 .collect();
             let bias = noise(d.wc, 9);
-            let sp = Spectrum::new(&d, &w).expect("whole vectors");
-            let mut out = vec![f32::NAN; d.wc * d.nw * d.nw];
-            if !conv(&sp, &a, 1, &bias, &mut out, &mut SpectralScratch::default()) {
+            let Some(sp) = Spectrum::new(&d, &w) else {
+                assert!(
+                    !cpu_has_kernels(),
+                    "whole vectors on a CPU with the kernels"
+                );
                 return; // no AVX2 + FMA here: the direct convolution runs
-            }
+            };
+            let mut out = vec![f32::NAN; d.wc * d.nw * d.nw];
+            conv(&sp, &a, 1, &bias, &mut out, &mut SpectralScratch::default());
             let want = direct(&d, &w, &a, &bias);
             let scale = want.iter().fold(0f64, |m, v| m.max(v.abs()));
             let err = out

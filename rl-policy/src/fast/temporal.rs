@@ -519,8 +519,9 @@ fn forward_imp(
     // A lone sample (batch-1 inference) has its two convolutions split by rows over two
     // threads; each output is the same sum either way.
     let split = count == 1 && rayon::current_num_threads() > 1;
-    // Conv4b in the frequency domain for the whole chunk at once, after every Conv4a.
-    let spectral = p.w4b_hat.is_some() && spectral::available();
+    // Conv4b in the frequency domain (where `tparams` made its spectrum) for the whole
+    // chunk at once, after every Conv4a.
+    let spectrum = p.w4b_hat.as_deref();
     for i in 0..count {
         to_planes(d, z, s0 + i, &mut sc.planes);
         let a4 = &mut acts.a4[i * d.tc * na..(i + 1) * d.tc * na];
@@ -546,7 +547,7 @@ fn forward_imp(
         for v in a4.iter_mut() {
             *v = v.max(0.0);
         }
-        if spectral {
+        if spectrum.is_some() {
             continue;
         }
         let w = &mut acts.w[i * d.flat_w..(i + 1) * d.flat_w];
@@ -575,13 +576,12 @@ fn forward_imp(
             *v = fast_tanh(*v);
         }
     }
-    if let Some(sp) = p.w4b_hat.as_deref().filter(|_| spectral) {
+    if let Some(sp) = spectrum {
         let (a4, w) = (
             &acts.a4[..count * d.tc * na],
             &mut acts.w[..count * d.flat_w],
         );
-        let done = spectral::conv(sp, a4, count, p.b4b, w, &mut sc.spec);
-        debug_assert!(done, "available() was checked");
+        spectral::conv(sp, a4, count, p.b4b, w, &mut sc.spec);
         for v in w.iter_mut() {
             *v = fast_tanh(*v);
         }
