@@ -3,8 +3,6 @@
 
 use std::path::{Path, PathBuf};
 
-use indicatif::{ProgressBar, ProgressStyle};
-
 use crate::error::Result;
 use crate::metrics::{IterationMetrics, MetricsLog};
 use crate::trainer::Trainer;
@@ -53,33 +51,23 @@ pub fn train(
 ) -> Result<Vec<IterationMetrics>> {
     let mut log = MetricsLog::open_at(&opts.out_dir, trainer.iteration())?;
     let todo = opts.total_iterations.saturating_sub(trainer.iteration());
-    let bar = if opts.progress {
-        let b = ProgressBar::new(opts.total_iterations as u64);
-        b.set_style(
-            ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} it {msg}")
-                .expect("template")
-                .progress_chars("=> "),
-        );
-        b.set_position(trainer.iteration() as u64);
-        b
-    } else {
-        ProgressBar::hidden()
-    };
+    let bar = Bar::new(opts.progress, opts.total_iterations, trainer.iteration());
     let mut all = Vec::with_capacity(todo);
     for _ in 0..todo {
         let m = trainer.iterate(env)?;
         log.write(&m)?;
-        bar.set_position(m.iteration as u64);
-        bar.set_message(format!(
-            "return {} len {} SPS {:.0}",
-            m.episodic_return
-                .map(|r| format!("{r:.2}"))
-                .unwrap_or("-".into()),
-            m.episodic_length
-                .map(|r| format!("{r:.0}"))
-                .unwrap_or("-".into()),
-            m.sps
-        ));
+        bar.show(m.iteration, || {
+            format!(
+                "return {} len {} SPS {:.0}",
+                m.episodic_return
+                    .map(|r| format!("{r:.2}"))
+                    .unwrap_or("-".into()),
+                m.episodic_length
+                    .map(|r| format!("{r:.0}"))
+                    .unwrap_or("-".into()),
+                m.sps
+            )
+        });
         let it = m.iteration;
         on_iteration(&m);
         all.push(m);
@@ -87,6 +75,53 @@ pub fn train(
             trainer.save(&checkpoint_path(&opts.out_dir, it))?;
         }
     }
-    bar.finish_and_clear();
+    bar.finish();
     Ok(all)
+}
+
+/// The run loop's progress bar on stderr (indicatif, with the `progress` feature); without
+/// the feature, or with `RunOptions::progress` off, it draws nothing.
+struct Bar {
+    #[cfg(feature = "progress")]
+    bar: indicatif::ProgressBar,
+}
+
+impl Bar {
+    #[cfg_attr(not(feature = "progress"), allow(unused_variables))]
+    fn new(show: bool, total: usize, position: usize) -> Self {
+        #[cfg(feature = "progress")]
+        {
+            let bar = if show {
+                let b = indicatif::ProgressBar::new(total as u64);
+                b.set_style(
+                    indicatif::ProgressStyle::with_template(
+                        "{elapsed_precise} [{bar:30}] {pos}/{len} it {msg}",
+                    )
+                    .expect("template")
+                    .progress_chars("=> "),
+                );
+                b.set_position(position as u64);
+                b
+            } else {
+                indicatif::ProgressBar::hidden()
+            };
+            Self { bar }
+        }
+        #[cfg(not(feature = "progress"))]
+        Self {}
+    }
+
+    #[cfg_attr(not(feature = "progress"), allow(unused_variables))]
+    fn show(&self, position: usize, message: impl FnOnce() -> String) {
+        #[cfg(feature = "progress")]
+        if !self.bar.is_hidden() {
+            self.bar.set_position(position as u64);
+            self.bar.set_message(message());
+        }
+    }
+
+    fn finish(&self) {
+        #[cfg(feature = "progress")]
+        self.bar.finish_and_clear();
+    }
 }

@@ -6,10 +6,8 @@ use std::sync::Mutex;
 use numpy::{PyArray1, PyArray2, PyArray3, PyArray4, PyArrayMethods, PyReadonlyArray1};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use tracking_bench::env::DEPTH_LABEL;
-use tracking_bench::{
-    ActionMode, Observation, Oracle, OracleGains, Scenario, StepInfo, TrackingEnv,
-};
+use tracking_env::env::DEPTH_LABEL;
+use tracking_env::{ActionMode, Observation, Oracle, OracleGains, Scenario, StepInfo, TrackingEnv};
 
 use crate::{TrackingError, info, load_scenario, to_py};
 
@@ -156,7 +154,7 @@ impl Env {
         // SAFETY: `arrays` is fresh; the slices die with the closure.
         let mut out = unsafe { arrays.slices()? };
         let info = py
-            .detach(|| -> tracking_bench::Result<StepInfo> {
+            .detach(|| -> tracking_env::Result<StepInfo> {
                 let (obs, info) = inner.env.reset(seed)?;
                 out.write(&obs);
                 Ok(info)
@@ -194,7 +192,7 @@ impl Env {
         // SAFETY: `arrays` is fresh; the slices die with the closure.
         let mut out = unsafe { arrays.slices()? };
         let (reward, term, trunc, info) = py
-            .detach(|| -> tracking_bench::Result<_> {
+            .detach(|| -> tracking_env::Result<_> {
                 let s = inner.env.step(&a)?;
                 out.write(&s.obs);
                 Ok((s.reward, s.terminated, s.truncated, s.info))

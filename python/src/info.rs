@@ -3,7 +3,7 @@
 use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use tracking_bench::{EndReason, StepInfo};
+use tracking_env::{EndReason, StepInfo};
 
 /// Gymnasium-style name of an end reason.
 pub(crate) fn end_name(e: Option<EndReason>) -> Option<&'static str> {

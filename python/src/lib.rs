@@ -1,4 +1,4 @@
-//! The native half of the `uav_active_tracking` Python package: [`tracking_bench`]'s
+//! The native half of the `uav_active_tracking` Python package: [`tracking_env`]'s
 //! environment, vectorised environment and the Table A1 network's checkpoints, exposed
 //! with pyo3 and rust-numpy. The Gymnasium classes that users meet are written in Python
 //! on top of these (`uav_active_tracking/envs.py`).
@@ -23,9 +23,9 @@ pyo3::create_exception!(
 
 /// Converts a tracking-bench error to a [`TrackingError`] (a `ValueError`) with the
 /// crate's message (which names the file or key at fault).
-pub(crate) fn to_py(e: tracking_bench::Error) -> PyErr {
+pub(crate) fn to_py(e: tracking_env::Error) -> PyErr {
     match e {
-        tracking_bench::Error::Policy(p) => policy_to_py(p),
+        tracking_env::Error::Policy(p) => policy_to_py(p),
         _ => TrackingError::new_err(e.to_string()),
     }
 }
@@ -39,20 +39,20 @@ pub(crate) fn policy_to_py(e: rl_policy::Error) -> PyErr {
 }
 
 /// Loads a scenario by shipped name (`"train"`, `"eval-25m"`, ...) or TOML path.
-pub(crate) fn load_scenario(spec: &str) -> PyResult<tracking_bench::Scenario> {
-    tracking_bench::Scenario::load(spec, None).map_err(to_py)
+pub(crate) fn load_scenario(spec: &str) -> PyResult<tracking_env::Scenario> {
+    tracking_env::Scenario::load(spec, None).map_err(to_py)
 }
 
 /// The names of the scenarios shipped in the package.
 #[pyfunction]
 fn shipped_scenarios() -> Vec<&'static str> {
-    tracking_bench::scenario::SHIPPED.map(|(n, _)| n).to_vec()
+    tracking_env::scenario::SHIPPED.map(|(n, _)| n).to_vec()
 }
 
 /// The TOML text of a shipped scenario (to copy and edit).
 #[pyfunction]
 fn shipped_scenario_toml(name: &str) -> PyResult<&'static str> {
-    tracking_bench::scenario::SHIPPED
+    tracking_env::scenario::SHIPPED
         .iter()
         .find(|(n, _)| *n == name)
         .map(|(_, t)| *t)
@@ -68,7 +68,7 @@ fn shipped_scenario_toml(name: &str) -> PyResult<&'static str> {
 /// environment's rule; `k = 0` gives `seed + i`).
 #[pyfunction]
 fn episode_seed(seed: u64, i: usize, k: u64) -> u64 {
-    tracking_bench::vec_env::episode_seed(seed, i, k)
+    tracking_env::vec_env::episode_seed(seed, i, k)
 }
 
 #[pymodule]

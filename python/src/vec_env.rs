@@ -10,8 +10,8 @@ use numpy::{
 use ppo_aux::{ObsSpec, VecEnv as _, VecStep};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use tracking_bench::env::DEPTH_LABEL;
-use tracking_bench::{ActionMode, Scenario, StepInfo, TrackingVecEnv};
+use tracking_env::env::DEPTH_LABEL;
+use tracking_env::{ActionMode, Scenario, StepInfo, TrackingVecEnv};
 
 use crate::{TrackingError, info, load_scenario, to_py};
 

@@ -12,10 +12,9 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use target_walker::glam::DVec3;
 use target_walker::{BodyConfig, Palette, TargetMotion, TargetState};
-use tracking_bench::baselines::{Kcf, ThreeStageController, ThreeStageGains};
-use tracking_bench::rollout::{EpisodeMetrics, HighLevel, Hover, Summary, run_episode};
-use tracking_bench::train::{DEFAULT_MODEL, LearnedController};
-use tracking_bench::{Oracle, OracleGains, Parts, Scenario, TrackingEnv};
+use tracking_baselines::ControllerSpec;
+use tracking_env::episode::{EpisodeMetrics, Summary, run_episode};
+use tracking_env::{Parts, Scenario, TrackingEnv};
 
 /// Walks `leg` metres at `speed`, stands for `pause` seconds while turning round, walks
 /// back `2 leg` metres; the first heading is drawn from the episode's seed.
@@ -166,24 +165,14 @@ fn main() -> anyhow::Result<()> {
         ..Scenario::default()
     };
     let episodes = 3;
-    let mut controllers: Vec<(&str, Box<dyn HighLevel>)> = vec![
-        ("hover", Box::new(Hover { action_dim: 2 })),
-        (
-            "kcf",
-            Box::new(ThreeStageController::new(
-                Kcf::default(),
-                &sc,
-                ThreeStageGains::default(),
-            )),
-        ),
-        ("oracle", Box::new(Oracle::new(&sc, OracleGains::default()))),
-    ];
-    // The shipped model (found from any directory of a checkout).
-    match tracking_bench::train::shipped_model(DEFAULT_MODEL)
-        .and_then(|p| LearnedController::load(&p))
-    {
-        Ok(c) => controllers.push(("learned", Box::new(c))),
-        Err(e) => println!("learned: skipped ({e})"),
+    // Every controller by its registry name; the shipped model is found from any
+    // directory of a checkout.
+    let mut controllers = Vec::new();
+    for name in ["hover", "kcf", "oracle", "learned"] {
+        match name.parse::<ControllerSpec>().and_then(|c| c.build(&sc)) {
+            Ok(c) => controllers.push((name, c)),
+            Err(e) => println!("{name}: skipped ({e})"),
+        }
     }
     let mut last = String::new();
     for (name, ctrl) in controllers.iter_mut() {

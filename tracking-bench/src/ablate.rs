@@ -18,8 +18,8 @@ use serde::Serialize;
 
 use crate::error::{Error, Result};
 use crate::eval::{EvalRow, Split, append_csv, read_csv, score_checkpoint};
-use crate::scenario::{ActionMode, Scenario};
 use crate::train::{TrainConfig, train_until};
+use tracking_env::{ActionMode, Scenario};
 
 /// Which panel of Fig. 5 a setting belongs to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]

@@ -8,9 +8,10 @@ use plotters::prelude::*;
 use serde::Serialize;
 use target_walker::{Appearance, SpeedProfile};
 
+use tracking_env::Scenario;
+use tracking_env::episode::EpisodeMetrics;
+
 use crate::error::{Error, Result};
-use crate::rollout::{EpisodeMetrics, HighLevel, run_episode};
-use crate::scenario::Scenario;
 
 /// One of Fig. 8's four randomness conditions.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -130,24 +131,6 @@ impl CompareRow {
             mean_abs_yaw_error: eps.iter().map(|e| e.mean_abs_phi).sum::<f64>() / n,
         }
     }
-}
-
-/// Runs `episodes` episodes (seeds `seed + k`) of a per-episode controller.
-pub fn run_controller(
-    scenario: &Scenario,
-    ctrl: &mut dyn HighLevel,
-    seed: u64,
-    episodes: usize,
-    on_episode: &mut dyn FnMut(),
-) -> Result<Vec<EpisodeMetrics>> {
-    let mut env = crate::TrackingEnv::new(scenario.clone())?;
-    (0..episodes)
-        .map(|k| {
-            let m = run_episode(&mut env, ctrl, k, seed + k as u64, None);
-            on_episode();
-            m
-        })
-        .collect()
 }
 
 /// The CSV of the rows.

@@ -5,13 +5,13 @@
 use std::path::{Path, PathBuf};
 
 use plotters::prelude::*;
-use rl_policy::{Actor, FastNet, Sampling};
+use rl_policy::FastNet;
 use serde::{Deserialize, Serialize};
 
-use crate::env::{EndReason, TrackingEnv};
+use tracking_env::episode::EpisodeMetrics;
+use tracking_env::{EndReason, Scenario};
+
 use crate::error::{Error, Result};
-use crate::rollout::EpisodeMetrics;
-use crate::scenario::Scenario;
 
 /// Which seeds of a scenario an evaluation uses. Episode `k` of a split runs with seed
 /// `scenario.seed + offset + k`; training draws its episode seeds from a hash of the run
@@ -131,91 +131,7 @@ pub fn wilson(k: f64, n: f64) -> (f64, f64) {
     ((centre - half).max(0.0), (centre + half).min(1.0))
 }
 
-/// Runs one deterministic episode per seed with `net`, all at once: the live episodes'
-/// observations go through the network as one batch per step (the fast engine's frame
-/// cache encodes each new frame once). Gives the same episodes as flying each seed alone
-/// with [`LearnedController`](crate::train::LearnedController), up to float rounding of
-/// the batched pass. A failed forward pass is an error, never a silent hover.
-pub fn evaluate(net: &FastNet, scenario: &Scenario, seeds: &[u64]) -> Result<Vec<EpisodeMetrics>> {
-    const LANES: usize = 32;
-    let mut out = Vec::with_capacity(seeds.len());
-    for (block, chunk) in seeds.chunks(LANES).enumerate() {
-        out.extend(evaluate_block(net, scenario, chunk, block * LANES)?);
-    }
-    Ok(out)
-}
-
-struct Live {
-    env: TrackingEnv,
-    ret: f64,
-    rho_err: f64,
-    phi_abs: f64,
-    done: Option<EpisodeMetrics>,
-}
-
-fn evaluate_block(
-    net: &FastNet,
-    scenario: &Scenario,
-    seeds: &[u64],
-    first: usize,
-) -> Result<Vec<EpisodeMetrics>> {
-    let rho_d = scenario.reward.rho_d;
-    let mut live: Vec<Live> = Vec::with_capacity(seeds.len());
-    for &s in seeds {
-        let mut env = TrackingEnv::new(scenario.clone())?;
-        env.reset(s)?;
-        live.push(Live {
-            env,
-            ret: 0.0,
-            rho_err: 0.0,
-            phi_abs: 0.0,
-            done: None,
-        });
-    }
-    let ad = net.action_dim();
-    let mut obs = Vec::new();
-    let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
-    loop {
-        let active: Vec<usize> = (0..live.len())
-            .filter(|&i| live[i].done.is_none())
-            .collect();
-        if active.is_empty() {
-            break;
-        }
-        let n = live[active[0]].env.observation().frames[0].rgb.len();
-        obs.resize(active.len() * 3 * n, 0);
-        for (k, &i) in active.iter().enumerate() {
-            live[i]
-                .env
-                .observation()
-                .write_rgb(&mut obs[k * 3 * n..(k + 1) * 3 * n]);
-        }
-        let t = rl_policy::obs_to_tensor(&obs, active.len(), net.input_shape(), net.device())?;
-        let acted = net.act(&t, Sampling::Deterministic, &mut rng)?;
-        for (k, &i) in active.iter().enumerate() {
-            let l = &mut live[i];
-            let s = l.env.step(&acted.actions[k * ad..(k + 1) * ad])?;
-            l.ret += s.reward;
-            l.rho_err += (s.info.rho - rho_d).abs();
-            l.phi_abs += s.info.phi.abs();
-            if s.terminated || s.truncated {
-                let info = s.info;
-                let steps = info.step.max(1) as f64;
-                l.done = Some(EpisodeMetrics {
-                    episode: first + i,
-                    seed: seeds[i],
-                    steps: info.step,
-                    success: info.end == Some(EndReason::TargetFinished),
-                    episode_return: l.ret,
-                    mean_abs_rho_err: l.rho_err / steps,
-                    mean_abs_phi: l.phi_abs / steps,
-                    end: info.end,
-                });
-            }
-        }
-    }
-    Ok(live.into_iter().filter_map(|l| l.done).collect())
-}
+pub use tracking_baselines::learned::evaluate;
 
 /// One scored checkpoint: a row of `eval-<scenario>-<split>.csv`.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]

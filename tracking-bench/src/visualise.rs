@@ -10,9 +10,9 @@ use plotters::prelude::*;
 use rl_policy::{Actor, BnMode, FastNet};
 use serde::Serialize;
 
-use crate::env::TrackingEnv;
+use tracking_env::{Scenario, TrackingEnv};
+
 use crate::error::{Error, Result};
-use crate::scenario::Scenario;
 
 /// One step of a visualised episode.
 #[derive(Debug, Clone)]

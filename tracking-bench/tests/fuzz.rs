@@ -9,8 +9,8 @@ use std::path::PathBuf;
 use std::sync::OnceLock;
 
 use proptest::prelude::*;
-use tracking_bench::Scenario;
 use tracking_bench::train::{DistillRunConfig, TrainConfig};
+use tracking_env::Scenario;
 
 fn cases() -> u32 {
     std::env::var("FUZZ_CASES")
@@ -58,8 +58,8 @@ fn scratch(tag: &str) -> PathBuf {
     d
 }
 
-const TRAIN: &str = include_str!("../scenarios/train.toml");
-const EVAL: &str = include_str!("../scenarios/eval-25m.toml");
+const TRAIN: &str = include_str!("../../tracking-env/scenarios/train.toml");
+const EVAL: &str = include_str!("../../tracking-env/scenarios/eval-25m.toml");
 const MASTERY: &str = include_str!("../configs/mastery.toml");
 const DISTILL: &str = include_str!("../configs/distill.toml");
 
@@ -122,7 +122,7 @@ proptest! {
         }
         let g = if which != 0 { mutate(truth, &gt) } else { truth.to_vec() };
         std::fs::write(dir.join("gt.json"), g).unwrap();
-        let _ = tracking_bench::baselines::sequence::read_folder(&dir);
+        let _ = tracking_baselines::sequence::read_folder(&dir);
     }
 }
 
@@ -158,9 +158,7 @@ fn small_checkpoint() -> (&'static [u8], &'static [u8]) {
 fn small_folder() -> (&'static [Vec<u8>], &'static [u8]) {
     static CELL: OnceLock<(Vec<Vec<u8>>, Vec<u8>)> = OnceLock::new();
     let (f, g) = CELL.get_or_init(|| {
-        use tracking_bench::baselines::sequence::{
-            SyntheticConfig, read_folder, synthetic, write_folder,
-        };
+        use tracking_baselines::sequence::{SyntheticConfig, read_folder, synthetic, write_folder};
         let seq = synthetic(
             &SyntheticConfig {
                 size: 24,

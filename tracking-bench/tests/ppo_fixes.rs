@@ -4,12 +4,12 @@
 
 use ppo_aux::{PpoConfig, PpoTrainer};
 use rl_policy::{FastNet, TrackerNetConfig};
-use tracking_bench::{Scenario, TrackingVecEnv};
+use tracking_env::{Scenario, TrackingVecEnv};
 
 fn scenario() -> Scenario {
     let root = env!("CARGO_MANIFEST_DIR");
     Scenario::from_path(std::path::Path::new(&format!(
-        "{root}/scenarios/train.toml"
+        "{root}/../tracking-env/scenarios/train.toml"
     )))
     .unwrap()
 }

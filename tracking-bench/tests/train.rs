@@ -4,8 +4,9 @@
 
 use std::path::PathBuf;
 
-use tracking_bench::rollout::run_episode;
-use tracking_bench::train::{LearnedController, TrainConfig, train};
+use tracking_baselines::LearnedController;
+use tracking_bench::train::{TrainConfig, train};
+use tracking_env::episode::run_episode;
 
 fn tmp(tag: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("tb-train-{tag}-{}", std::process::id()));
@@ -19,7 +20,7 @@ fn a_short_run_writes_metrics_checkpoints_and_resumes() {
     let dir = tmp("smoke");
     let root = env!("CARGO_MANIFEST_DIR");
     // The training scenario with short episodes.
-    let sc = std::fs::read_to_string(format!("{root}/scenarios/train.toml"))
+    let sc = std::fs::read_to_string(format!("{root}/../tracking-env/scenarios/train.toml"))
         .unwrap()
         .replace("step_limit = 2000", "step_limit = 12");
     let sc_path = dir.join("smoke.toml");
@@ -60,8 +61,8 @@ fn a_short_run_writes_metrics_checkpoints_and_resumes() {
         vec![1, 2, 3]
     );
     // The checkpoint flies.
-    let sc = tracking_bench::Scenario::from_path(&sc_path).unwrap();
-    let mut env = tracking_bench::TrackingEnv::new(sc).unwrap();
+    let sc = tracking_env::Scenario::from_path(&sc_path).unwrap();
+    let mut env = tracking_env::TrackingEnv::new(sc).unwrap();
     let mut ctrl = LearnedController::load(&ppo_aux::run::checkpoint_path(&out, 3)).unwrap();
     let m = run_episode(&mut env, &mut ctrl, 0, 1, None).unwrap();
     assert!(m.steps >= 1);
@@ -137,7 +138,7 @@ fn the_shipped_configs_parse_and_differ_only_where_documented() {
 
 fn short_scenario(dir: &std::path::Path, steps: u32) -> PathBuf {
     let root = env!("CARGO_MANIFEST_DIR");
-    let sc = std::fs::read_to_string(format!("{root}/scenarios/train.toml"))
+    let sc = std::fs::read_to_string(format!("{root}/../tracking-env/scenarios/train.toml"))
         .unwrap()
         .replace("step_limit = 2000", &format!("step_limit = {steps}"));
     let p = dir.join("short.toml");
@@ -231,13 +232,13 @@ fn distillation_runs_checkpoints_and_resumes_exactly() {
 fn batched_evaluation_matches_single_episodes() {
     let dir = tmp("eval");
     let sc_path = short_scenario(&dir, 60);
-    let sc = tracking_bench::Scenario::from_path(&sc_path).unwrap();
+    let sc = tracking_env::Scenario::from_path(&sc_path).unwrap();
     let root = env!("CARGO_MANIFEST_DIR");
     let model = PathBuf::from(format!("{root}/../models/learned.safetensors"));
     let (net, _) = rl_policy::FastNet::load(&model).unwrap();
     let seeds = [7u64, 8, 9];
-    let batched = tracking_bench::eval::evaluate(&net, &sc, &seeds).unwrap();
-    let mut env = tracking_bench::TrackingEnv::new(sc).unwrap();
+    let batched = tracking_baselines::learned::evaluate(&net, &sc, &seeds).unwrap();
+    let mut env = tracking_env::TrackingEnv::new(sc).unwrap();
     for (k, &s) in seeds.iter().enumerate() {
         let mut ctrl = LearnedController::load(&model).unwrap();
         let one = run_episode(&mut env, &mut ctrl, k, s, None).unwrap();
@@ -313,12 +314,14 @@ fn scenarios_load_by_name_and_config_paths_are_config_relative() {
         ("eval-25m", "eval-25m"),
         ("eval-25m-fixed-colours", "eval-25m-fixed-colours"),
     ] {
-        let by_name = tracking_bench::Scenario::load(name, None).unwrap();
-        let by_file =
-            tracking_bench::Scenario::from_path(format!("{root}/scenarios/{file}.toml")).unwrap();
+        let by_name = tracking_env::Scenario::load(name, None).unwrap();
+        let by_file = tracking_env::Scenario::from_path(format!(
+            "{root}/../tracking-env/scenarios/{file}.toml"
+        ))
+        .unwrap();
         assert_eq!(by_name, by_file, "{name}");
     }
-    let err = tracking_bench::Scenario::load("no-such-scenario", None).unwrap_err();
+    let err = tracking_env::Scenario::load("no-such-scenario", None).unwrap_err();
     assert!(err.to_string().contains("eval-25m"), "{err}");
     // A config beside its own scenario file, loaded from elsewhere.
     let dir = std::env::temp_dir().join(format!("tb-config-rel-{}", std::process::id()));
@@ -334,9 +337,9 @@ fn scenarios_load_by_name_and_config_paths_are_config_relative() {
     assert_eq!((sc.name.as_str(), sc.step_limit), ("mine", 77));
     std::fs::remove_dir_all(&dir).ok();
     // The shipped models are found without a path.
-    let m = tracking_bench::train::shipped_model("learned").unwrap();
+    let m = tracking_baselines::learned::shipped_model("learned").unwrap();
     assert!(m.ends_with("models/learned.safetensors"), "{}", m.display());
-    assert!(tracking_bench::train::shipped_model("no-such-model").is_err());
+    assert!(tracking_baselines::learned::shipped_model("no-such-model").is_err());
 }
 
 /// A run killed with SIGKILL at many moments (between and during iterations, plotting and
@@ -350,7 +353,7 @@ fn a_run_killed_at_random_moments_resumes_to_the_same_weights() {
     use std::time::{Duration, Instant};
     let dir = tmp("sigkill");
     let root = env!("CARGO_MANIFEST_DIR");
-    let sc = std::fs::read_to_string(format!("{root}/scenarios/train.toml"))
+    let sc = std::fs::read_to_string(format!("{root}/../tracking-env/scenarios/train.toml"))
         .unwrap()
         .replace("step_limit = 2000", "step_limit = 12");
     std::fs::write(dir.join("short.toml"), sc).unwrap();

@@ -5,8 +5,8 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Context, bail};
-use tracking_bench::Scenario;
 use tracking_bench::train::TrainConfig;
+use tracking_env::Scenario;
 
 use crate::bar;
 

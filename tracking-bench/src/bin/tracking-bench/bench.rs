@@ -5,8 +5,8 @@ use std::time::Instant;
 
 use anyhow::bail;
 use ppo_aux::VecEnv;
-use tracking_bench::oracle::oracle_actions;
-use tracking_bench::{Oracle, OracleGains, Scenario, TrackingVecEnv};
+use tracking_env::oracle::oracle_actions;
+use tracking_env::{Oracle, OracleGains, Scenario, TrackingVecEnv};
 
 /// The arguments of `tracking-bench bench`.
 #[derive(clap::Args)]
@@ -37,7 +37,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if envs == 0 {
         bail!("--envs must be positive");
     }
-    if sc.action != tracking_bench::ActionMode::Velocity {
+    if sc.action != tracking_env::ActionMode::Velocity {
         bail!("bench drives the environments with the oracle: use a velocity-mode scenario");
     }
     // Oracle actions keep episodes at their real length, so resets weigh what they

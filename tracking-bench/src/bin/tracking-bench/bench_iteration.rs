@@ -3,8 +3,8 @@
 
 use std::path::PathBuf;
 
-use tracking_bench::TrackingVecEnv;
 use tracking_bench::train::TrainConfig;
+use tracking_env::TrackingVecEnv;
 
 /// One PPO iteration of `net` on the configured task.
 fn one_iteration<P: rl_policy::Policy>(

@@ -4,11 +4,12 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, bail};
-use tracking_bench::baselines::{Kcf, Mil, ThreeStageController, ThreeStageGains};
-use tracking_bench::rollout::HighLevel;
-use tracking_bench::{Oracle, OracleGains, Scenario};
+use tracking_baselines::learned::{DEFAULT_MODEL, DISTILLED_MODEL, shipped_model};
+use tracking_baselines::{ControllerSpec, LearnedController};
+use tracking_env::Scenario;
 
-use crate::{bar, grey_mil};
+use crate::bar;
+use crate::rollout::spec_with_model;
 
 /// `--controllers` when not given.
 const DEFAULT_CONTROLLERS: &str = "learned,distilled,kcf,mil,mil-grey,oracle,hover";
@@ -22,97 +23,41 @@ fn compare_command(
     seed: Option<u64>,
     out: &std::path::Path,
 ) -> anyhow::Result<()> {
-    use tracking_bench::compare::{CompareRow, Condition, csv, markdown, plot, run_controller};
+    use tracking_bench::compare::{CompareRow, Condition, csv, markdown, plot};
     let base = Scenario::load(scenario, None)?;
     let seed = seed.unwrap_or(base.seed);
     if episodes == 0 {
         bail!("--episodes must be at least 1");
     }
-    use tracking_bench::train::{DEFAULT_MODEL, DISTILLED_MODEL, shipped_model};
-    let default_list = controllers.join(",") == DEFAULT_CONTROLLERS;
-    let model = match model {
-        Some(m) => m.to_path_buf(),
-        None if controllers.iter().any(|c| c == "learned") => shipped_model(DEFAULT_MODEL)?,
-        None => PathBuf::new(),
-    };
-    let distilled = match distilled {
-        Some(m) => Some(m.to_path_buf()),
-        None => shipped_model(DISTILLED_MODEL).ok(),
-    };
-    if default_list && distilled.is_none() {
-        controllers.retain(|c| c != "distilled");
+    // The default list skips the teacher-student model when it is not shipped here.
+    if controllers.join(",") == DEFAULT_CONTROLLERS
+        && distilled.is_none()
+        && shipped_model(DISTILLED_MODEL).is_err()
+    {
+        controllers.retain(|c| c != DISTILLED_MODEL);
     }
-    let distilled = distilled.unwrap_or_default();
-    for c in &controllers {
-        if ![
-            "learned",
-            "distilled",
-            "kcf",
-            "mil",
-            "mil-grey",
-            "oracle",
-            "hover",
-        ]
-        .contains(&c.as_str())
-        {
-            bail!(
-                "unknown controller `{c}` (learned, distilled, kcf, mil, mil-grey, oracle, hover)"
-            );
+    let specs: Vec<ControllerSpec> = controllers
+        .iter()
+        .map(|c| match c.as_str() {
+            DEFAULT_MODEL => spec_with_model(c, model),
+            DISTILLED_MODEL => spec_with_model(c, distilled),
+            _ => spec_with_model(c, None),
+        })
+        .collect::<anyhow::Result<_>>()?;
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    // A damaged or missing checkpoint fails here, before any episode runs.
+    for s in &specs {
+        if let ControllerSpec::Model { path, .. } = s {
+            LearnedController::load(path).with_context(|| format!("loading {}", path.display()))?;
         }
     }
-    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-    let load = |p: &std::path::Path| -> anyhow::Result<rl_policy::FastNet> {
-        Ok(rl_policy::FastNet::load(p)
-            .with_context(|| format!("loading {}", p.display()))?
-            .0)
-    };
-    let nets: Vec<(String, rl_policy::FastNet)> = controllers
-        .iter()
-        .filter_map(|c| match c.as_str() {
-            "learned" => Some((c.clone(), load(&model))),
-            "distilled" => Some((c.clone(), load(&distilled))),
-            _ => None,
-        })
-        .map(|(c, n)| n.map(|n| (c, n)))
-        .collect::<anyhow::Result<_>>()?;
     let pb = bar((controllers.len() * 4 * episodes) as u64, "episodes");
     let mut rows = Vec::new();
+    let seeds: Vec<u64> = (0..episodes as u64).map(|k| seed + k).collect();
     for cond in Condition::ALL {
         let sc = cond.apply(&base)?;
-        for c in &controllers {
-            let eps = match c.as_str() {
-                "learned" | "distilled" => {
-                    let net = &nets.iter().find(|(n, _)| n == c).expect("loaded").1;
-                    let seeds: Vec<u64> = (0..episodes as u64).map(|k| seed + k).collect();
-                    let eps = tracking_bench::eval::evaluate(net, &sc, &seeds)?;
-                    pb.inc(episodes as u64);
-                    eps
-                }
-                other => {
-                    let mut ctrl: Box<dyn HighLevel> = match other {
-                        "kcf" => Box::new(ThreeStageController::new(
-                            Kcf::default(),
-                            &sc,
-                            ThreeStageGains::default(),
-                        )),
-                        "mil" => Box::new(ThreeStageController::new(
-                            Mil::default(),
-                            &sc,
-                            ThreeStageGains::default(),
-                        )),
-                        "mil-grey" => Box::new(ThreeStageController::new(
-                            Mil::new(grey_mil()),
-                            &sc,
-                            ThreeStageGains::default(),
-                        )),
-                        "oracle" => Box::new(Oracle::new(&sc, OracleGains::default())),
-                        _ => Box::new(tracking_bench::rollout::Hover {
-                            action_dim: sc.action.dim(),
-                        }),
-                    };
-                    run_controller(&sc, ctrl.as_mut(), seed, episodes, &mut || pb.inc(1))?
-                }
-            };
+        for (c, spec) in controllers.iter().zip(&specs) {
+            let eps = spec.episodes(&sc, &seeds, &mut |_| pb.inc(1))?;
             let row = CompareRow::of(c, cond, &eps);
             pb.suspend(|| {
                 println!(
@@ -175,8 +120,9 @@ pub struct Args {
     /// Scenario (its speed must be the paper's `random` profile).
     #[arg(long, default_value = "eval-25m")]
     pub scenario: PathBuf,
-    /// Controllers, comma-separated (learned, distilled, kcf, mil, mil-grey, oracle,
-    /// hover).
+    /// Controllers, comma-separated, as `rollout --controller` names them (learned,
+    /// distilled, kcf, mil, mil-grey, oracle, hover, another shipped model's name or a
+    /// `.safetensors` checkpoint).
     #[arg(
         long,
         value_delimiter = ',',

@@ -19,7 +19,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 
     let history = ppo_aux::metrics::read_jsonl(&run.join("metrics.jsonl"))?;
     let png = out.unwrap_or_else(|| run.join("learning_curve.png"));
-    tracking_bench::train::plot_learning_curve(&history, &png)?;
+    tracking_bench::curve::plot_learning_curve(&history, &png)?;
     println!("iterations={} png={}", history.len(), png.display());
     Ok(())
 }

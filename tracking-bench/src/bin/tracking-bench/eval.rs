@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, bail};
-use tracking_bench::Scenario;
+use tracking_env::Scenario;
 
 fn eval_command(
     run: Option<&PathBuf>,

@@ -80,14 +80,6 @@ pub(crate) fn bar(n: u64, what: &str) -> ProgressBar {
     b
 }
 
-/// OpenCV's MIL on the grey frame (BT.601 luma) instead of the colour frame's blue channel.
-pub(crate) fn grey_mil() -> tracking_bench::baselines::mil::MilParams {
-    tracking_bench::baselines::mil::MilParams {
-        image: tracking_bench::baselines::mil::MilImage::Luma,
-        ..Default::default()
-    }
-}
-
 fn main() -> std::process::ExitCode {
     match run(Cli::parse()) {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -4,8 +4,8 @@
 use std::path::PathBuf;
 
 use clap::ValueEnum;
-use tracking_bench::Scenario;
-use tracking_bench::baselines::sequence::{SyntheticConfig, person, synthetic, write_folder};
+use tracking_baselines::sequence::{SyntheticConfig, person, synthetic, write_folder};
+use tracking_env::Scenario;
 
 #[derive(Clone, Copy, ValueEnum)]
 pub enum SequenceKind {

@@ -3,41 +3,19 @@
 use std::path::PathBuf;
 
 use anyhow::Context;
-use clap::ValueEnum;
-use tracking_bench::baselines::{Kcf, Mil, ThreeStageController, ThreeStageGains};
-use tracking_bench::rollout::HighLevel;
+use tracking_baselines::ControllerSpec;
 use tracking_bench::rollout::{Recording, Summary, run_episode, write_metrics, write_recording};
-use tracking_bench::train::LearnedController;
-use tracking_bench::{Oracle, OracleGains, Scenario, TrackingEnv};
+use tracking_env::{Scenario, TrackingEnv};
 
-use crate::{bar, grey_mil};
-
-#[derive(Clone, Copy, ValueEnum)]
-pub enum ControllerKind {
-    /// A PID on the true distance and bearing.
-    Oracle,
-    /// KCF tracker + high-level PID (three-stage baseline).
-    Kcf,
-    /// MIL tracker + high-level PID (three-stage baseline), fed the colour frame as
-    /// OpenCV's users feed it (it sums the blue channel).
-    Mil,
-    /// The same, fed the grey frame (what an OpenCV user who converts to grey first gets).
-    MilGrey,
-    /// A network trained with the paper's method (`--model`, default the shipped
-    /// `models/learned.safetensors`), deterministic actions.
-    Learned,
-    /// The teacher-student network (`--model`, default `models/distilled.safetensors`).
-    Distilled,
-    /// Zero commands (hover in place): the floor a tracker has to beat.
-    Hover,
-}
+use crate::bar;
 
 /// The arguments of `tracking-bench rollout`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// Which controller.
-    #[arg(long, value_enum, default_value = "oracle")]
-    pub controller: ControllerKind,
+    /// Which controller: oracle, kcf, mil, mil-grey, hover, a shipped model by name
+    /// (learned, distilled, ...) or a `.safetensors` checkpoint.
+    #[arg(long, default_value = "oracle")]
+    pub controller: String,
     /// Scenario: a shipped name (train, eval-25m, eval-25m-fixed-colours) or a TOML file.
     #[arg(long, default_value = "train")]
     pub scenario: PathBuf,
@@ -54,8 +32,8 @@ pub struct Args {
     /// episode into this folder.
     #[arg(long)]
     pub record: Option<PathBuf>,
-    /// Checkpoint of `--controller learned` or `distilled` (a `.safetensors` with its
-    /// `.json`; default: the shipped model).
+    /// Checkpoint for a network controller (`--controller learned` or `distilled`: a
+    /// `.safetensors` with its `.json`; default: the shipped model of that name).
     #[arg(long)]
     pub model: Option<PathBuf>,
 }
@@ -74,48 +52,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 
     let sc = Scenario::load(&scenario, None)?;
     let seed = seed.unwrap_or(sc.seed);
+    let spec = spec_with_model(&controller, model.as_deref())?;
     let mut env = TrackingEnv::new(sc.clone())?;
-    let mut ctrl: Box<dyn HighLevel> = match controller {
-        ControllerKind::Oracle => Box::new(Oracle::new(&sc, OracleGains::default())),
-        ControllerKind::Kcf => Box::new(ThreeStageController::new(
-            Kcf::default(),
-            &sc,
-            ThreeStageGains::default(),
-        )),
-        ControllerKind::Mil => Box::new(ThreeStageController::new(
-            Mil::default(),
-            &sc,
-            ThreeStageGains::default(),
-        )),
-        ControllerKind::MilGrey => Box::new(ThreeStageController::new(
-            Mil::new(grey_mil()),
-            &sc,
-            ThreeStageGains::default(),
-        )),
-        ControllerKind::Learned => {
-            let m = match model {
-                Some(m) => m,
-                None => tracking_bench::train::shipped_model(tracking_bench::train::DEFAULT_MODEL)?,
-            };
-            Box::new(
-                LearnedController::load(&m).with_context(|| format!("loading {}", m.display()))?,
-            )
-        }
-        ControllerKind::Distilled => {
-            let m = match model {
-                Some(m) => m,
-                None => {
-                    tracking_bench::train::shipped_model(tracking_bench::train::DISTILLED_MODEL)?
-                }
-            };
-            Box::new(
-                LearnedController::load(&m).with_context(|| format!("loading {}", m.display()))?,
-            )
-        }
-        ControllerKind::Hover => Box::new(tracking_bench::rollout::Hover {
-            action_dim: sc.action.dim(),
-        }),
-    };
+    let mut ctrl = spec
+        .build(&sc)
+        .with_context(|| format!("building controller `{spec}`"))?;
     let pb = bar(episodes as u64, "episodes");
     let mut eps = Vec::with_capacity(episodes);
     for k in 0..episodes {
@@ -140,4 +81,26 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     println!("metrics: {}", out.display());
     println!("{}", summary.line());
     Ok(())
+}
+
+/// The spec of a controller's name (`ControllerSpec`), with `--model` standing in for a
+/// network controller's checkpoint.
+pub(crate) fn spec_with_model(
+    name: &str,
+    model: Option<&std::path::Path>,
+) -> anyhow::Result<ControllerSpec> {
+    match model {
+        Some(path)
+            if !matches!(
+                name.parse::<ControllerSpec>(),
+                Ok(ControllerSpec::Builtin(_) | ControllerSpec::ThreeStage(_))
+            ) =>
+        {
+            Ok(ControllerSpec::Model {
+                name: name.to_string(),
+                path: path.to_path_buf(),
+            })
+        }
+        _ => Ok(name.parse()?),
+    }
 }

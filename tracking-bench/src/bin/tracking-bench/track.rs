@@ -4,24 +4,8 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, bail};
-use clap::ValueEnum;
-use tracking_bench::baselines::sequence::{read_folder, run_tracker, score};
-use tracking_bench::baselines::{Kcf, Mil, Rect, Tracker};
-
-#[derive(Clone, Copy, ValueEnum)]
-pub enum TrackerKind {
-    /// Kernelized correlation filter (OpenCV's defaults).
-    Kcf,
-    /// Multiple-instance learning (OpenCV's defaults).
-    Mil,
-}
-
-fn tracker(kind: TrackerKind) -> Box<dyn Tracker> {
-    match kind {
-        TrackerKind::Kcf => Box::new(Kcf::default()),
-        TrackerKind::Mil => Box::new(Mil::default()),
-    }
-}
+use tracking_baselines::sequence::{read_folder, run_tracker, score};
+use tracking_baselines::{ControllerSpec, Rect};
 
 fn parse_box(s: &str) -> anyhow::Result<Rect> {
     let v: Vec<f64> = s
@@ -42,9 +26,9 @@ fn parse_box(s: &str) -> anyhow::Result<Rect> {
 /// The arguments of `tracking-bench track`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// Which tracker.
-    #[arg(long, value_enum)]
-    pub tracker: TrackerKind,
+    /// Which tracker (kcf, mil, mil-grey: `tracking_baselines::registry::TRACKERS`).
+    #[arg(long)]
+    pub tracker: String,
     /// Folder of PNG frames (file-name order), optionally with `gt.json`.
     #[arg(long)]
     pub frames: PathBuf,
@@ -67,7 +51,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 
     let init = parse_box(&init)?;
     let (seq, gt) = read_folder(&frames)?;
-    let mut tr = tracker(kind);
+    let mut tr = ControllerSpec::tracker(&kind)?;
     let (boxes, secs) = run_tracker(tr.as_mut(), seq.width, seq.height, &seq.frames, init)?;
     let name = tr.name();
     let json = serde_json::json!({

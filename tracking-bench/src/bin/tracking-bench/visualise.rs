@@ -3,9 +3,9 @@
 use std::path::PathBuf;
 
 use anyhow::Context;
-use tracking_bench::rollout::run_episode;
-use tracking_bench::train::LearnedController;
-use tracking_bench::{Scenario, TrackingEnv};
+use tracking_baselines::LearnedController;
+use tracking_env::episode::run_episode;
+use tracking_env::{Scenario, TrackingEnv};
 
 /// The arguments of `tracking-bench visualise`.
 #[derive(clap::Args)]
@@ -37,7 +37,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let sc = Scenario::load(&scenario, None)?;
     let model = match model {
         Some(m) => m,
-        None => tracking_bench::train::shipped_model(tracking_bench::train::DEFAULT_MODEL)?,
+        None => {
+            tracking_baselines::learned::shipped_model(tracking_baselines::learned::DEFAULT_MODEL)?
+        }
     };
     let seed = seed.unwrap_or(sc.seed + tracking_bench::eval::Split::Test.offset());
     let (net, _) =

@@ -12,8 +12,9 @@ use target_walker::TargetMotion;
 use crate::error::{Error, Result};
 use crate::labels::log_motion_in_depth;
 use crate::parts::{LowLevel, Parts, Vehicle, body_primitives};
+use crate::props::Prop;
 use crate::reward::{polar, reward};
-use crate::scenario::{ActionMode, Prop, Scenario};
+use crate::scenario::{ActionMode, Scenario};
 
 /// Height of the label map of the motion in depth (the network's W map).
 pub const DEPTH_LABEL: (usize, usize) = (12, 12);

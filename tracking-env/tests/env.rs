@@ -2,9 +2,10 @@
 //! labels, the vectorised env and the CLI.
 
 use ppo_aux::VecEnv;
-use tracking_bench::rollout::{HighLevel, run_episode};
-use tracking_bench::vec_env::episode_seed;
-use tracking_bench::*;
+use tracking_env::HighLevel;
+use tracking_env::episode::run_episode;
+use tracking_env::vec_env::episode_seed;
+use tracking_env::*;
 
 /// The training scenario with a short step limit for quick tests.
 fn scenario(step_limit: u32) -> Scenario {
@@ -252,57 +253,11 @@ fn motor_mode_has_four_actions_and_flies() {
     assert!(env.quad_state().position.z > z0);
 }
 
-#[test]
-fn the_cli_rollout_prints_its_summary_line() {
-    let dir = std::env::temp_dir().join(format!("tb-cli-{}", std::process::id()));
-    let scenario = dir.join("short.toml");
-    std::fs::create_dir_all(&dir).unwrap();
-    std::fs::write(&scenario, "name = \"short\"\nstep_limit = 30\n").unwrap();
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_tracking-bench"))
-        .args([
-            "rollout",
-            "--controller",
-            "oracle",
-            "--episodes",
-            "2",
-            "--seed",
-            "4",
-        ])
-        .arg("--scenario")
-        .arg(&scenario)
-        .arg("--out")
-        .arg(dir.join("metrics"))
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    let last = stdout.lines().last().unwrap();
-    assert!(
-        last.starts_with("episodes=2 success_rate=0.000 mean_steps=30.0 mean_return="),
-        "{last}"
-    );
-    assert!(dir.join("metrics/episodes.csv").exists() && dir.join("metrics/summary.json").exists());
-    // A bad scenario file is an error naming it.
-    std::fs::write(&scenario, "nmae = 3\n").unwrap();
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_tracking-bench"))
-        .args(["rollout", "--scenario"])
-        .arg(&scenario)
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("short.toml"));
-    std::fs::remove_dir_all(dir).ok();
-}
-
 /// Random props: drawn per episode from its seed (the scene is rebuilt at every reset,
 /// never accumulated), visible in the camera, and `max_count = 0` changes nothing.
 #[test]
 fn random_props_are_drawn_per_episode_and_deterministic() {
-    use tracking_bench::distractors::RandomProps;
+    use tracking_env::props::RandomProps;
     let with = |max_count| Scenario {
         random_props: Some(RandomProps {
             max_count,

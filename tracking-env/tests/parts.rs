@@ -11,8 +11,9 @@ use quad_dynamics::math::{Real, Vec3};
 use quad_dynamics::{Dynamics, MotorCommand, QuadParams, Quadrotor, SimConfig, State, StepReport};
 use quad_pid::{CascadedController, Controller, Setpoint, StateEstimate};
 use target_walker::{TargetMotion, TargetState, Walker};
-use tracking_bench::rollout::{HighLevel, run_episode};
-use tracking_bench::{Oracle, OracleGains, Parts, Scenario, TrackingEnv};
+use tracking_env::HighLevel;
+use tracking_env::episode::run_episode;
+use tracking_env::{Oracle, OracleGains, Parts, Scenario, TrackingEnv};
 
 /// Wraps a part and counts the calls that show it is used.
 struct Counted<T> {
@@ -96,7 +97,7 @@ fn counted<T>(inner: T) -> (Counted<T>, Arc<AtomicUsize>) {
     )
 }
 
-fn oracle_episode(env: &mut TrackingEnv, seed: u64) -> tracking_bench::rollout::EpisodeMetrics {
+fn oracle_episode(env: &mut TrackingEnv, seed: u64) -> tracking_env::episode::EpisodeMetrics {
     let sc = env.scenario().clone();
     let mut o = Oracle::new(&sc, OracleGains::default());
     run_episode(env, &mut o as &mut dyn HighLevel, 0, seed, None).unwrap()

@@ -2,11 +2,11 @@
 //! digest of the observation's RGB bytes and of its target masks: a fingerprint to check
 //! that another front end (the Python bindings' `make(...)`) gives the same episodes.
 //!
-//! `cargo run --release -p tracking-bench --example episode_digest -- train 7 100`
+//! `cargo run --release -p tracking-env --example episode_digest -- train 7 100`
 //! (scenario, seed, steps). Each line: `step reward terminated truncated rgb_digest
 //! mask_digest`; the reset is step 0.
 
-use tracking_bench::{Oracle, OracleGains, Scenario, TrackingEnv};
+use tracking_env::{Oracle, OracleGains, Scenario, TrackingEnv};
 
 /// FNV-1a, 64 bits.
 fn fnv1a(bytes: &[u8]) -> u64 {
@@ -15,7 +15,7 @@ fn fnv1a(bytes: &[u8]) -> u64 {
     })
 }
 
-fn main() -> anyhow::Result<()> {
+fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let scenario = args.first().map_or("train", String::as_str);
     let seed: u64 = args.get(1).map_or(Ok(7), |s| s.parse())?;

@@ -1,4 +1,5 @@
-//! Distractors drawn at random beside the target's path at every reset (a deviation for
+//! The static props of a scene: [`Prop`] (a tree, a box, a post) and [`RandomProps`],
+//! props drawn at random beside the target's path at every reset (a deviation for
 //! training and probing variety; the paper's scenes hold only the person).
 
 use rand::{Rng, SeedableRng};
@@ -8,7 +9,35 @@ use target_walker::glam::DVec2;
 use target_walker::{PathSpec, WalkerConfig};
 
 use crate::error::{Error, Result};
-use crate::scenario::Prop;
+
+/// A static distractor.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "kind", deny_unknown_fields)]
+pub enum Prop {
+    /// A tree of `height` metres at `(x, y)`.
+    Tree {
+        /// Position, m.
+        at: [f32; 2],
+        /// Height, m.
+        height: f32,
+    },
+    /// A box standing on the ground.
+    Box {
+        /// Position, m.
+        at: [f32; 2],
+        /// Half extents, m.
+        half_extents: [f32; 3],
+        /// sRGB colour.
+        color: [u8; 3],
+    },
+    /// A vertical post.
+    Post {
+        /// Position, m.
+        at: [f32; 2],
+        /// Height, m.
+        height: f32,
+    },
+}
 
 /// How many props, and how far from the path, an episode's scene draws
 /// (`[random_props]` in a scenario file).

@@ -7,11 +7,11 @@
 use rustfft::num_complex::Complex32;
 use serde::{Deserialize, Serialize};
 
-use super::approx::exp_neg;
-use super::color_names;
-use super::fft2::Fft2;
-use super::simd;
-use super::tracker::{ImageView, Rect, Tracker, TrackerError, check_box};
+use crate::approx::exp_neg;
+use crate::color_names;
+use crate::fft2::Fft2;
+use crate::simd;
+use crate::tracker::{ImageView, Rect, Tracker, TrackerError, check_box};
 
 /// KCF's parameters. `Default` is OpenCV's `TrackerKCF::Params()`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

@@ -60,12 +60,12 @@ macro_rules! dispatched {
                 fn v4($($a: $t),*) -> $ret { body($($a),*) }
                 #[target_feature(enable = "avx2,fma,bmi2")]
                 fn v3($($a: $t),*) -> $ret { body($($a),*) }
-                match $crate::baselines::simd::level() {
+                match $crate::simd::level() {
                     // SAFETY: the CPU has the features these variants were compiled for.
-                    $crate::baselines::simd::Level::V4 => return unsafe { v4($($a),*) },
+                    $crate::simd::Level::V4 => return unsafe { v4($($a),*) },
                     // SAFETY: as above.
-                    $crate::baselines::simd::Level::V3 => return unsafe { v3($($a),*) },
-                    $crate::baselines::simd::Level::Base => {}
+                    $crate::simd::Level::V3 => return unsafe { v3($($a),*) },
+                    $crate::simd::Level::Base => {}
                 }
             }
             body($($a),*)

@@ -9,7 +9,7 @@
 
 use std::sync::OnceLock;
 
-const PACKED: &[u8] = include_bytes!("../../data/color_names_10d.bin");
+const PACKED: &[u8] = include_bytes!("../data/color_names_10d.bin");
 
 /// Bins of the table.
 pub const BINS: usize = 32768;

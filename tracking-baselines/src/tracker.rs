@@ -123,3 +123,27 @@ pub(crate) fn check_box(frame: &ImageView<'_>, b: Rect) -> Result<(), TrackerErr
         Err(TrackerError::BadBox(b, frame.width, frame.height))
     }
 }
+
+impl<T: Tracker + ?Sized> Tracker for Box<T> {
+    fn init(&mut self, frame: ImageView<'_>, bbox: Rect) -> Result<(), TrackerError> {
+        (**self).init(frame, bbox)
+    }
+    fn update(&mut self, frame: ImageView<'_>) -> Option<(Rect, f64)> {
+        (**self).update(frame)
+    }
+    fn name(&self) -> &'static str {
+        (**self).name()
+    }
+}
+
+impl<T: Tracker + ?Sized> Tracker for &mut T {
+    fn init(&mut self, frame: ImageView<'_>, bbox: Rect) -> Result<(), TrackerError> {
+        (**self).init(frame, bbox)
+    }
+    fn update(&mut self, frame: ImageView<'_>) -> Option<(Rect, f64)> {
+        (**self).update(frame)
+    }
+    fn name(&self) -> &'static str {
+        (**self).name()
+    }
+}

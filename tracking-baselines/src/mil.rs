@@ -9,9 +9,9 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use super::approx::{exp_neg, ln_pos};
-use super::simd;
-use super::tracker::{ImageView, Rect, Tracker, TrackerError, check_box};
+use crate::approx::{exp_neg, ln_pos};
+use crate::simd;
+use crate::tracker::{ImageView, Rect, Tracker, TrackerError, check_box};
 
 /// MIL's parameters. `Default` is OpenCV's `TrackerMIL::Params()`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

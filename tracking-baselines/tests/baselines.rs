@@ -1,18 +1,19 @@
 //! KCF and MIL on sequences with ground truth (synthetic, and rendered person sequences),
 //! and the three-stage controller in the closed loop.
 
-use tracking_bench::Scenario;
-use tracking_bench::baselines::sequence::{
-    self, SyntheticConfig, person, run_tracker, score, synthetic,
-};
-use tracking_bench::baselines::*;
+use tracking_baselines::sequence::{self, SyntheticConfig, person, run_tracker, score, synthetic};
+use tracking_baselines::*;
+use tracking_env::Scenario;
 
 /// The training scenario with one palette per episode: a passive tracker cannot follow
 /// clothes that change colour at every step (the paper's visual randomisation).
 fn person_scenario() -> Scenario {
-    let mut sc =
-        Scenario::from_path(concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/train.toml")).unwrap();
-    sc.walker.appearance = target_walker::Appearance::RandomPerEpisode;
+    let mut sc = Scenario::from_path(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../tracking-env/scenarios/train.toml"
+    ))
+    .unwrap();
+    sc.walker.appearance = tracking_env::target_walker::Appearance::RandomPerEpisode;
     sc
 }
 
@@ -77,19 +78,13 @@ fn mil_follows_the_person() {
     assert!(p.mean_iou >= 0.5, "{}", p.line());
 }
 
-struct Hover;
-impl tracking_bench::rollout::HighLevel for Hover {
-    fn reset(&mut self, _env: &tracking_bench::TrackingEnv) {}
-    fn act(&mut self, _env: &tracking_bench::TrackingEnv) -> tracking_bench::Result<Vec<f32>> {
-        Ok(vec![0.0, 0.0])
-    }
-}
+use tracking_env::Hover;
 
 #[test]
 fn kcf_with_the_high_level_pid_follows_longer_than_hovering() {
-    use tracking_bench::rollout::run_episode;
+    use tracking_env::episode::run_episode;
     let sc = person_scenario();
-    let mut env = tracking_bench::TrackingEnv::new(sc.clone()).unwrap();
+    let mut env = tracking_env::TrackingEnv::new(sc.clone()).unwrap();
     let (mut kcf_steps, mut hover_steps) = (0u32, 0u32);
     for seed in 0..3u64 {
         let mut ctrl = ThreeStageController::new(Kcf::default(), &sc, ThreeStageGains::default());
@@ -173,9 +168,9 @@ impl Tracker for Hidden {
 #[test]
 fn the_three_stage_controller_retries_a_lost_tracker_by_default_and_can_give_up() {
     let sc = person_scenario();
-    let mut env = tracking_bench::TrackingEnv::new(sc.clone()).unwrap();
+    let mut env = tracking_env::TrackingEnv::new(sc.clone()).unwrap();
     let hide = 10..16;
-    let fly = |on_lost: OnLost, env: &mut tracking_bench::TrackingEnv| {
+    let fly = |on_lost: OnLost, env: &mut tracking_env::TrackingEnv| {
         let tracker = Hidden {
             inner: Kcf::default(),
             calls: 0,
@@ -184,7 +179,7 @@ fn the_three_stage_controller_retries_a_lost_tracker_by_default_and_can_give_up(
         };
         let mut ctrl = ThreeStageController::new(tracker, &sc, ThreeStageGains::default())
             .with_on_lost(on_lost);
-        let m = tracking_bench::rollout::run_episode(env, &mut ctrl, 0, 101, None).unwrap();
+        let m = tracking_env::episode::run_episode(env, &mut ctrl, 0, 101, None).unwrap();
         (m.steps, ctrl.boxes.clone(), ctrl.tracker.calls)
     };
     let (retry_steps, retry_boxes, retry_calls) = fly(OnLost::Retry, &mut env);

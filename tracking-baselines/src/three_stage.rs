@@ -4,13 +4,13 @@
 use glam::{Quat, Vec3};
 use serde::{Deserialize, Serialize};
 
-use super::tracker::{ImageView, Rect, Tracker};
-use crate::env::TrackingEnv;
-use crate::error::Result;
-use crate::rollout::HighLevel;
+use tracking_env::error::Result;
+use tracking_env::{ControlInput, HighLevel, Sensors};
+
+use crate::tracker::{ImageView, Rect, Tracker};
 
 /// Gains of the high-level PID (the oracle's, chosen on the training scenario; see
-/// [`crate::OracleGains`]), applied to the distance and bearing estimated from the box.
+/// [`tracking_env::OracleGains`]), applied to the distance and bearing estimated from the box.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ThreeStageGains {
@@ -98,7 +98,7 @@ impl<T: Tracker> std::fmt::Debug for ThreeStageController<T> {
 
 impl<T: Tracker> ThreeStageController<T> {
     /// A controller for a scenario's limits.
-    pub fn new(tracker: T, scenario: &crate::Scenario, gains: ThreeStageGains) -> Self {
+    pub fn new(tracker: T, scenario: &tracking_env::Scenario, gains: ThreeStageGains) -> Self {
         Self {
             tracker,
             gains,
@@ -129,9 +129,9 @@ impl<T: Tracker> ThreeStageController<T> {
     /// (x forward, y left), m: the camera at altitude `alt` with the body's roll and pitch
     /// from the attitude estimate (the IMU's job on a real vehicle), yaw removed, so that
     /// the vehicle's own tilting does not read as target motion. `None` above the horizon.
-    fn ground_point(env: &TrackingEnv, u: f64, v: f64, alt: f64) -> Option<(f64, f64)> {
-        let cam = env.camera_model();
-        let q = env.attitude();
+    fn ground_point(s: &Sensors<'_>, u: f64, v: f64, alt: f64) -> Option<(f64, f64)> {
+        let cam = s.camera;
+        let q = s.attitude;
         let (roll, pitch, _yaw) = q.euler_angles();
         let level = Quat::from_euler(glam::EulerRot::ZYX, 0.0, pitch as f32, roll as f32);
         let pose = cam.pose(Vec3::new(0.0, 0.0, alt as f32), level);
@@ -143,13 +143,13 @@ impl<T: Tracker> ThreeStageController<T> {
     }
 
     /// Horizontal distance of the ground point under the box's bottom centre, m.
-    fn ground_distance(env: &TrackingEnv, r: &Rect, alt: f64) -> Option<f64> {
+    fn ground_distance(s: &Sensors<'_>, r: &Rect, alt: f64) -> Option<f64> {
         let (u, _) = r.center();
-        Self::ground_point(env, u, r.y + r.h, alt).map(|(x, y)| (x * x + y * y).sqrt())
+        Self::ground_point(s, u, r.y + r.h, alt).map(|(x, y)| (x * x + y * y).sqrt())
     }
 
-    fn view(env: &TrackingEnv) -> ImageView<'_> {
-        let f = env.frame();
+    fn view<'a>(s: &Sensors<'a>) -> ImageView<'a> {
+        let f = s.obs.frames[2];
         ImageView {
             width: f.width as usize,
             height: f.height as usize,
@@ -159,17 +159,18 @@ impl<T: Tracker> ThreeStageController<T> {
 }
 
 impl<T: Tracker> HighLevel for ThreeStageController<T> {
-    fn reset(&mut self, env: &TrackingEnv) {
+    fn reset(&mut self, input: &ControlInput<'_>) {
+        let s = &input.sensors;
         self.prev_err = None;
         self.boxes.clear();
         self.init = None;
         self.lost = true;
         // Initialised with the true box of the first frame (from the mask).
-        if let Some(b) = env.frame().bbox {
+        if let Some(b) = s.frame().bbox {
             let r = Rect::from(b);
-            if self.tracker.init(Self::view(env), r).is_ok() {
-                let alt = env.info().altitude;
-                let g0 = Self::ground_distance(env, &r, alt).unwrap_or(self.rho_0);
+            if self.tracker.init(Self::view(s), r).is_ok() {
+                let alt = s.altitude;
+                let g0 = Self::ground_distance(s, &r, alt).unwrap_or(self.rho_0);
                 self.init = Some((r, g0));
                 self.lost = false;
                 self.boxes.push(Some(r));
@@ -177,18 +178,19 @@ impl<T: Tracker> HighLevel for ThreeStageController<T> {
         }
     }
 
-    fn act(&mut self, env: &TrackingEnv) -> Result<Vec<f32>> {
+    fn act(&mut self, input: &ControlInput<'_>) -> Result<Vec<f32>> {
+        let s = &input.sensors;
         // The first call sees the frame the tracker was initialised on.
         if self.init.is_none() {
             self.boxes.push(None);
             return Ok(vec![0.0, 0.0]);
         }
-        if env.info().step > 0 {
+        if s.step > 0 {
             if self.lost && self.on_lost == OnLost::GiveUp {
                 self.boxes.push(None);
                 return Ok(vec![0.0, 0.0]);
             }
-            match self.tracker.update(Self::view(env)) {
+            match self.tracker.update(Self::view(s)) {
                 Some((r, _)) => {
                     self.lost = false;
                     self.boxes.push(Some(r));
@@ -206,17 +208,17 @@ impl<T: Tracker> HighLevel for ThreeStageController<T> {
         };
         let r = self.boxes.last().copied().flatten().unwrap_or(r0);
         let g = self.gains;
-        let alt = env.info().altitude;
+        let alt = s.altitude;
         let size_err = self.rho_0 * (r0.h / r.h - 1.0);
-        let row_err = Self::ground_distance(env, &r, alt).map_or(0.0, |d| d - g0);
+        let row_err = Self::ground_distance(s, &r, alt).map_or(0.0, |d| d - g0);
         let err = g.size_weight * size_err + g.row_weight * row_err;
         let rate = self.prev_err.map_or(0.0, |p| (err - p) / self.dt);
         self.prev_err = Some(err);
         // Bearing of the box centre's ground point (tilt-compensated); above the horizon,
         // of the image column.
         let (u, v) = r.center();
-        let cam = env.camera_model();
-        let phi = Self::ground_point(env, u, v, alt)
+        let cam = s.camera;
+        let phi = Self::ground_point(s, u, v, alt)
             .map(|(x, y)| y.atan2(x))
             .unwrap_or_else(|| ((0.5 * cam.config.width as f64 - u) / cam.focal as f64).atan());
         let v_fb = g.kp_rho * err + g.kd_rho * rate;

@@ -8,8 +8,8 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use super::tracker::{ImageView, Rect, Tracker};
-use crate::error::{Error, Result};
+use crate::tracker::{ImageView, Rect, Tracker};
+use tracking_env::error::{Error, Result};
 
 /// Frames and their true boxes.
 #[derive(Debug, Clone)]
@@ -155,10 +155,10 @@ pub fn synthetic(cfg: &SyntheticConfig, seed: u64) -> Sequence {
 /// The camera view of an episode of the tracking task flown by the oracle (true distance
 /// and bearing), with the person's true box from the mask; frames where the person is not
 /// in view end the sequence.
-pub fn person(scenario: &crate::Scenario, seed: u64, max_frames: usize) -> Result<Sequence> {
-    let mut env = crate::TrackingEnv::new(scenario.clone())?;
+pub fn person(scenario: &tracking_env::Scenario, seed: u64, max_frames: usize) -> Result<Sequence> {
+    let mut env = tracking_env::TrackingEnv::new(scenario.clone())?;
     env.reset(seed)?;
-    let mut oracle = crate::Oracle::new(scenario, crate::OracleGains::default());
+    let mut oracle = tracking_env::Oracle::new(scenario, tracking_env::OracleGains::default());
     let f = env.frame();
     let mut seq = Sequence {
         width: f.width as usize,

@@ -1,6 +1,6 @@
 //! The crate's error type.
 
-/// Everything that can go wrong in `tracking-bench`.
+/// Everything that can go wrong in `tracking-env`.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum Error {

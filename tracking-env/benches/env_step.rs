@@ -6,8 +6,8 @@ use std::hint::black_box;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use ppo_aux::VecEnv;
-use tracking_bench::oracle::oracle_actions;
-use tracking_bench::{Oracle, OracleGains, Scenario, TrackingEnv, TrackingVecEnv};
+use tracking_env::oracle::oracle_actions;
+use tracking_env::{Oracle, OracleGains, Scenario, TrackingEnv, TrackingVecEnv};
 
 fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("env");

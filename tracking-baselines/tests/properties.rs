@@ -1,8 +1,8 @@
 //! Invariants of boxes and trackers.
 
 use proptest::prelude::*;
-use tracking_bench::baselines::sequence::{SyntheticConfig, synthetic};
-use tracking_bench::baselines::*;
+use tracking_baselines::sequence::{SyntheticConfig, synthetic};
+use tracking_baselines::*;
 
 fn rect() -> impl Strategy<Value = Rect> {
     (0.0..50.0f64, 0.0..50.0f64, 1.0..30.0f64, 1.0..30.0f64)

@@ -3,14 +3,17 @@
 //! pixel box) and KCF on the synthetic patch (12 x 16).
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use tracking_bench::Scenario;
-use tracking_bench::baselines::sequence::{Sequence, SyntheticConfig, person, synthetic};
-use tracking_bench::baselines::{ImageView, Kcf, Mil, Tracker};
+use tracking_baselines::sequence::{Sequence, SyntheticConfig, person, synthetic};
+use tracking_baselines::{ImageView, Kcf, Mil, Tracker};
+use tracking_env::Scenario;
 
 fn person_seq() -> Sequence {
-    let mut sc = Scenario::from_path(concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/train.toml"))
-        .expect("scenario");
-    sc.walker.appearance = target_walker::Appearance::RandomPerEpisode;
+    let mut sc = Scenario::from_path(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../tracking-env/scenarios/train.toml"
+    ))
+    .expect("scenario");
+    sc.walker.appearance = tracking_env::target_walker::Appearance::RandomPerEpisode;
     person(&sc, 1, 200).expect("sequence")
 }
 

@@ -7,8 +7,8 @@ use quad_pid::SensorEstimatorConfig;
 use serde::{Deserialize, Serialize};
 use target_walker::{Appearance, Palette, PathSpec, SpeedProfile, WalkerConfig};
 
-use crate::distractors::RandomProps;
 use crate::error::{Error, Result};
+use crate::props::{Prop, RandomProps};
 use crate::reward::RewardConfig;
 
 /// How the policy's action drives the vehicle.
@@ -56,35 +56,6 @@ impl Default for Randomisation {
             path: true,
         }
     }
-}
-
-/// A static distractor.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case", tag = "kind", deny_unknown_fields)]
-pub enum Prop {
-    /// A tree of `height` metres at `(x, y)`.
-    Tree {
-        /// Position, m.
-        at: [f32; 2],
-        /// Height, m.
-        height: f32,
-    },
-    /// A box standing on the ground.
-    Box {
-        /// Position, m.
-        at: [f32; 2],
-        /// Half extents, m.
-        half_extents: [f32; 3],
-        /// sRGB colour.
-        color: [u8; 3],
-    },
-    /// A vertical post.
-    Post {
-        /// Position, m.
-        at: [f32; 2],
-        /// Height, m.
-        height: f32,
-    },
 }
 
 /// Everything that defines the task besides the seed.

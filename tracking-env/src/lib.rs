@@ -1,0 +1,40 @@
+#![doc = include_str!("../README.md")]
+//!
+//! # Modules
+//!
+//! - [`scenario`]: scenario files ([`Scenario`]), with the [`props`] of their scenes;
+//! - [`env`](mod@env): the [`TrackingEnv`];
+//! - [`parts`]: the four swappable parts it composes ([`Parts`]);
+//! - [`controller`]: the [`HighLevel`] controller trait and what it sees ([`Sensors`]);
+//! - [`episode`]: episodes of a controller and their metrics;
+//! - [`vec_env`]: the threaded [`TrackingVecEnv`] ([`ppo_aux::VecEnv`]);
+//! - [`reward`]: Eq. 11 and 12;
+//! - [`labels`]: the motion-in-depth label (Eq. 18, 19);
+//! - [`spaces`]: observation and action spaces;
+//! - [`oracle`]: the privileged oracle controller.
+
+pub mod controller;
+pub mod env;
+pub mod episode;
+pub mod error;
+pub mod labels;
+pub mod oracle;
+pub mod parts;
+pub mod props;
+pub mod reward;
+pub mod scenario;
+pub mod spaces;
+pub mod vec_env;
+
+pub use controller::{ControlInput, HighLevel, Hover, Sensors};
+pub use env::{EndReason, Observation, Step, StepInfo, TrackingEnv};
+pub use episode::{EpisodeMetrics, Summary, run_episode};
+pub use error::{Error, Result};
+pub use oracle::{Oracle, OracleGains};
+pub use parts::Parts;
+pub use props::{Prop, RandomProps};
+pub use scenario::{ActionMode, Randomisation, Scenario};
+pub use spaces::BoxSpace;
+pub use vec_env::TrackingVecEnv;
+/// The crates whose types appear in this crate's API (the parts, the network, the trainer).
+pub use {cam_render, ppo_aux, quad_dynamics, quad_pid, rl_policy, target_walker};
