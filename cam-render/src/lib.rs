@@ -49,3 +49,27 @@ pub trait Camera {
         Frame::new(self.model().config.width, self.model().config.height)
     }
 }
+
+impl<T: Camera + ?Sized> Camera for &mut T {
+    fn model(&self) -> &CameraModel {
+        (**self).model()
+    }
+    fn render(&mut self, scene: &Scene, pose: &CameraPose, frame: &mut Frame) -> Result<()> {
+        (**self).render(scene, pose, frame)
+    }
+    fn new_frame(&self) -> Frame {
+        (**self).new_frame()
+    }
+}
+
+impl<T: Camera + ?Sized> Camera for Box<T> {
+    fn model(&self) -> &CameraModel {
+        (**self).model()
+    }
+    fn render(&mut self, scene: &Scene, pose: &CameraPose, frame: &mut Frame) -> Result<()> {
+        (**self).render(scene, pose, frame)
+    }
+    fn new_frame(&self) -> Frame {
+        (**self).new_frame()
+    }
+}

@@ -157,14 +157,15 @@ impl BodyConfig {
     }
 
     /// The posed body standing at `position` (feet on the ground) facing `heading`, with
-    /// limbs swung for gait phase `phase`.
+    /// limbs swung for gait phase `phase`, written into `out` (cleared first: its
+    /// [`PRIMITIVES`] parts).
     pub fn pose(
         &self,
         position: DVec3,
         heading: f64,
         phase: f64,
         palette: &Palette,
-        out: &mut [Primitive; PRIMITIVES],
+        out: &mut Vec<Primitive>,
     ) {
         let (s, c) = heading.sin_cos();
         self.pose_facing(position, DVec2::new(c, s), phase, palette, out);
@@ -178,7 +179,7 @@ impl BodyConfig {
         facing: DVec2,
         phase: f64,
         palette: &Palette,
-        out: &mut [Primitive; PRIMITIVES],
+        out: &mut Vec<Primitive>,
     ) {
         let k = self.height / 1.7;
         let (c, s) = (facing.x, facing.y);
@@ -198,14 +199,13 @@ impl BodyConfig {
         let (leg_s, leg_c) = (self.leg_swing * swing).sin_cos();
         let (arm_s, arm_c) = (self.arm_swing * swing).sin_cos();
         let limb = |side: f64, sin: f64, cos: f64| fwd * (side * sin) - up * cos;
-        let mut i = 0;
+        out.clear();
         let mut put = |part: BodyPart, shape: Shape| {
-            out[i] = Primitive {
+            out.push(Primitive {
                 part,
                 color: palette.color(part),
                 shape,
-            };
-            i += 1;
+            });
         };
         // Head and hair (the hair sphere sits slightly behind and above the face).
         let head = base + up * (1.58 * k);

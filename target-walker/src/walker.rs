@@ -125,8 +125,9 @@ pub struct TargetState {
     pub gait_phase: f64,
     /// Current colours.
     pub palette: Palette,
-    /// The posed body parts.
-    pub parts: [Primitive; PRIMITIVES],
+    /// The posed primitives of the target (the walker's: its [`PRIMITIVES`] body parts;
+    /// a target of your own may have any number).
+    pub parts: Vec<Primitive>,
     /// The end of the path is reached.
     pub finished: bool,
 }
@@ -135,14 +136,6 @@ impl TargetState {
     /// A body standing still at `position` facing `heading` (gait phase 0, nothing
     /// walked): the starting state of a [`TargetMotion`] of your own.
     pub fn standing(body: &BodyConfig, position: DVec3, heading: f64, palette: Palette) -> Self {
-        let blank = Primitive {
-            part: crate::BodyPart::Skin,
-            color: [0; 3],
-            shape: Shape::Sphere {
-                center: DVec3::ZERO,
-                radius: 0.0,
-            },
-        };
         let mut s = Self {
             position,
             heading,
@@ -151,7 +144,7 @@ impl TargetState {
             time: 0.0,
             gait_phase: 0.0,
             palette,
-            parts: [blank; PRIMITIVES],
+            parts: Vec::with_capacity(PRIMITIVES),
             finished: false,
         };
         body.pose(position, heading, 0.0, &s.palette, &mut s.parts);
@@ -205,6 +198,42 @@ pub trait TargetMotion {
     fn centre(&self) -> DVec3 {
         let s = self.state();
         DVec3::new(s.position.x, s.position.y, 0.5 * (s.min_z() + s.max_z()))
+    }
+}
+
+impl<T: TargetMotion + ?Sized> TargetMotion for &mut T {
+    fn reset(&mut self, seed: u64) -> Result<()> {
+        (**self).reset(seed)
+    }
+    fn step(&mut self, dt: f64) -> Result<()> {
+        (**self).step(dt)
+    }
+    fn state(&self) -> &TargetState {
+        (**self).state()
+    }
+    fn finished(&self) -> bool {
+        (**self).finished()
+    }
+    fn centre(&self) -> DVec3 {
+        (**self).centre()
+    }
+}
+
+impl<T: TargetMotion + ?Sized> TargetMotion for Box<T> {
+    fn reset(&mut self, seed: u64) -> Result<()> {
+        (**self).reset(seed)
+    }
+    fn step(&mut self, dt: f64) -> Result<()> {
+        (**self).step(dt)
+    }
+    fn state(&self) -> &TargetState {
+        (**self).state()
+    }
+    fn finished(&self) -> bool {
+        (**self).finished()
+    }
+    fn centre(&self) -> DVec3 {
+        (**self).centre()
     }
 }
 
