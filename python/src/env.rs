@@ -80,9 +80,11 @@ impl Env {
         &self,
         py: Python<'py>,
         i: &StepInfo,
+        attitude: [f64; 4],
         arrays: &ObsArrays<'py>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let d = info::scalars(py, i, self.scenario.reward.rho_d)?;
+        d.set_item("attitude", PyArray1::from_slice(py, &attitude))?;
         d.set_item("mask", &arrays.mask)?;
         d.set_item("log_motion_in_depth", &arrays.mid)?;
         Ok(d)
@@ -160,10 +162,11 @@ impl Env {
                 Ok(info)
             })
             .map_err(to_py)?;
+        let attitude = info::attitude(&inner.env);
         inner.oracle.reset();
         inner.reset = true;
         drop(g);
-        let d = self.info(py, &info, &arrays)?;
+        let d = self.info(py, &info, attitude, &arrays)?;
         Ok((arrays.rgb, d))
     }
 
@@ -198,8 +201,9 @@ impl Env {
                 Ok((s.reward, s.terminated, s.truncated, s.info))
             })
             .map_err(to_py)?;
+        let attitude = info::attitude(&inner.env);
         drop(g);
-        let d = self.info(py, &info, &arrays)?;
+        let d = self.info(py, &info, attitude, &arrays)?;
         Ok((arrays.rgb, reward, term, trunc, d))
     }
 

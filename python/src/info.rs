@@ -5,6 +5,13 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use tracking_env::{EndReason, StepInfo};
 
+/// The vehicle's attitude as a unit quaternion `(w, x, y, z)`: `info["attitude"]`, what an
+/// IMU's estimate gives a controller on a vehicle.
+pub(crate) fn attitude(env: &tracking_env::TrackingEnv) -> [f64; 4] {
+    let q = env.attitude().into_inner();
+    [q.w, q.i, q.j, q.k]
+}
+
 /// Gymnasium-style name of an end reason.
 pub(crate) fn end_name(e: Option<EndReason>) -> Option<&'static str> {
     e.map(|e| match e {

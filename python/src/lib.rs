@@ -9,6 +9,7 @@
 use pyo3::exceptions::{PyOSError, PyValueError};
 use pyo3::prelude::*;
 
+mod controller;
 mod env;
 mod info;
 mod model;
@@ -18,10 +19,10 @@ pyo3::create_exception!(
     _native,
     TrackingError,
     PyValueError,
-    "A typed error of tracking-bench: an invalid scenario, action or checkpoint."
+    "A typed error of tracking-env: an invalid scenario, action, controller or checkpoint."
 );
 
-/// Converts a tracking-bench error to a [`TrackingError`] (a `ValueError`) with the
+/// Converts a tracking-env error to a [`TrackingError`] (a `ValueError`) with the
 /// crate's message (which names the file or key at fault).
 pub(crate) fn to_py(e: tracking_env::Error) -> PyErr {
     match e {
@@ -77,6 +78,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<env::Env>()?;
     m.add_class::<vec_env::VecEnv>()?;
     m.add_class::<model::Model>()?;
+    m.add_class::<controller::Controller>()?;
     m.add_function(wrap_pyfunction!(shipped_scenarios, m)?)?;
     m.add_function(wrap_pyfunction!(shipped_scenario_toml, m)?)?;
     m.add_function(wrap_pyfunction!(episode_seed, m)?)?;

@@ -39,7 +39,7 @@ pub fn shipped_model_bytes<'py>(
     Ok((PyBytes::new(py, w), json.to_string()))
 }
 
-fn find(name: &str) -> PyResult<(&'static str, &'static [u8], &'static [u8])> {
+pub(crate) fn find(name: &str) -> PyResult<(&'static str, &'static [u8], &'static [u8])> {
     SHIPPED
         .iter()
         .copied()

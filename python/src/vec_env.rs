@@ -95,6 +95,11 @@ impl VecEnv {
                 .map_err(|e| TrackingError::new_err(e.to_string()))?;
         d.set_item("log_motion_in_depth", PyArray3::from_array(py, &mid))?;
         d.set_item("_log_motion_in_depth", PyArray1::from_slice(py, &all))?;
+        let att: Vec<f64> = env.envs().flat_map(info::attitude).collect();
+        let att = ArrayView::from_shape((n, 4), &att[..])
+            .map_err(|e| TrackingError::new_err(e.to_string()))?;
+        d.set_item("attitude", PyArray2::from_array(py, &att))?;
+        d.set_item("_attitude", PyArray1::from_slice(py, &all))?;
         if let Some(done) = done
             && done.iter().any(|&x| x)
         {

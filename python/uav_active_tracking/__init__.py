@@ -12,10 +12,13 @@ scenario=...)``), ``make_vec`` a :class:`gymnasium.vector.VectorEnv`
 stepped by Rust threads. The scenarios shipped with the package load by name
 (:func:`shipped_scenarios`); any other is a path to a TOML file. :class:`Model` flies a
 checkpoint (``Model.shipped("learned")`` is the paper's method, trained here);
+:class:`Controller` runs any controller of the benchmark (``"oracle"``, ``"kcf"``, ``"mil"``,
+``"mil-grey"``, ``"hover"``, ``"learned"``) as a policy with ``act(obs, info)``;
 ``uav_active_tracking.torch`` has the same network in PyTorch.
 """
 
 from ._native import (
+    Controller,
     Model,
     TrackingError,
     episode_seed,
@@ -26,6 +29,7 @@ from ._native import (
 from .envs import TrackingEnv, TrackingVectorEnv, make, make_vec
 
 __all__ = [
+    "Controller",
     "Model",
     "TrackingEnv",
     "TrackingError",

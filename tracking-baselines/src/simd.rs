@@ -1,7 +1,12 @@
-//! Runtime dispatch of the trackers' inner loops: each loop is written once, as plain
-//! element-wise Rust that LLVM vectorises, and compiled three times (AVX-512, AVX2 + FMA,
-//! and the baseline target); the widest one the CPU supports is chosen at run time. The
-//! code does not ask for fused multiply-adds, so all three give the same bits.
+//! Runtime dispatch of the trackers' inner loops, the workspace's one pattern (as
+//! `rl_policy::fast`'s): each loop is compiled three times (AVX-512, AVX2 + FMA, and the
+//! baseline target), the widest the CPU supports is chosen when it is called, and one
+//! process-wide switch (`set_portable_kernels`) forces the baseline. Here each loop is
+//! written once, as plain element-wise Rust that LLVM vectorises; the code does not ask
+//! for fused multiply-adds and every reduction has a fixed order, so all three give the
+//! same bits (`tests/baselines.rs`: `trackers_give_the_same_boxes_on_every_instruction_set`).
+
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// The instruction-set level the running CPU supports.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -14,23 +19,25 @@ pub(crate) enum Level {
     Base,
 }
 
-thread_local! {
-    /// Set by [`set_base_only`]: this thread runs the baseline variants.
-    static BASE_ONLY: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+static PORTABLE: AtomicBool = AtomicBool::new(false);
+
+/// Forces the baseline-target variants of every dispatched loop (what a CPU without AVX2
+/// runs), process-wide, to check that they give the same results; `false` restores the
+/// automatic choice.
+pub fn set_portable_kernels(on: bool) {
+    PORTABLE.store(on, Ordering::Relaxed);
 }
 
-/// Makes this thread run the baseline-target variants of every dispatched loop (as on a
-/// CPU without AVX2), to check that they give the same results; `false` restores the
-/// automatic choice.
-pub fn set_base_only(on: bool) {
-    BASE_ONLY.with(|b| b.set(on));
+/// Whether [`set_portable_kernels`] is in force.
+pub fn portable_kernels() -> bool {
+    PORTABLE.load(Ordering::Relaxed)
 }
 
 /// The widest level available here (cached by the standard library's detection), or
-/// the baseline where [`set_base_only`] asked for it.
+/// the baseline where [`set_portable_kernels`] asked for it.
 #[inline]
 pub(crate) fn level() -> Level {
-    if BASE_ONLY.with(|b| b.get()) {
+    if portable_kernels() {
         return Level::Base;
     }
     #[cfg(target_arch = "x86_64")]

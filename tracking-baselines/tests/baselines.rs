@@ -111,11 +111,11 @@ fn trackers_give_the_same_boxes_on_every_instruction_set() {
     let person_seq = person(&person_scenario(), 2, 60).unwrap();
     let synthetic_seq = synthetic(&SyntheticConfig::default(), 1);
     let run = |make: &dyn Fn() -> Box<dyn Tracker>, seq: &sequence::Sequence, base: bool| {
-        simd::set_base_only(base);
+        simd::set_portable_kernels(base);
         let mut t = make();
         let (boxes, _) =
             run_tracker(t.as_mut(), seq.width, seq.height, &seq.frames, seq.truth[0]).unwrap();
-        simd::set_base_only(false);
+        simd::set_portable_kernels(false);
         boxes
     };
     let kcf = || Box::new(Kcf::default()) as Box<dyn Tracker>;

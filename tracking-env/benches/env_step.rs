@@ -7,30 +7,41 @@ use std::hint::black_box;
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use ppo_aux::VecEnv;
 use tracking_env::oracle::oracle_actions;
-use tracking_env::{Oracle, OracleGains, Scenario, TrackingEnv, TrackingVecEnv};
+use tracking_env::{Oracle, OracleGains, Parts, Scenario, TrackingEnv, TrackingVecEnv};
 
 fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("env");
     g.throughput(Throughput::Elements(1));
     let sc = Scenario::default();
-    let mut env = TrackingEnv::new(sc.clone()).unwrap();
-    let mut oracle = Oracle::new(&sc, OracleGains::default());
-    let mut seed = 0;
-    env.reset(seed).unwrap();
-    let mut labels = vec![0.0f32; 144];
-    g.bench_function("step_with_labels", |b| {
-        b.iter(|| {
-            if env.done() {
-                seed += 1;
-                env.reset(seed).unwrap();
-                oracle.reset();
-            }
-            let a = oracle.act(env.info());
-            let s = env.step(black_box(&a)).unwrap();
-            s.obs.write_log_motion_in_depth(&mut labels);
-            black_box(s.reward)
-        })
-    });
+    // `new` holds the paper's vehicle and PID inline (an enum fast path); `with_parts` the
+    // same parts boxed, as any user's parts are: the two benches measure what the fast
+    // path is worth.
+    let envs = [
+        ("step_with_labels", TrackingEnv::new(sc.clone()).unwrap()),
+        (
+            "step_with_labels_boxed_parts",
+            TrackingEnv::with_parts(sc.clone(), Parts::paper(&sc).unwrap()).unwrap(),
+        ),
+    ];
+    for (name, mut env) in envs {
+        let mut oracle = Oracle::new(&sc, OracleGains::default());
+        let mut seed = 0;
+        env.reset(seed).unwrap();
+        let mut labels = vec![0.0f32; 144];
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                if env.done() {
+                    seed += 1;
+                    env.reset(seed).unwrap();
+                    oracle.reset();
+                }
+                let a = oracle.act(env.info());
+                let s = env.step(black_box(&a)).unwrap();
+                s.obs.write_log_motion_in_depth(&mut labels);
+                black_box(s.reward)
+            })
+        });
+    }
     g.finish();
     let mut g = c.benchmark_group("vec_env_2");
     g.throughput(Throughput::Elements(2));

@@ -85,29 +85,49 @@ const BN_MOMENTUM: f64 = 0.1;
 /// Sizes derived from a [`TrackerNetConfig`].
 #[derive(Debug, Clone)]
 pub(crate) struct Dims {
+    /// Frames per observation (Table A1: 3).
     f: usize,
+    /// Colour channels per frame (3).
     ci: usize,
+    /// Image side, pixels (64).
     side: usize,
+    /// Pixels per frame, `side * side`.
     hw: usize,
     /// Channel stride of the encoder's maps `h`: `hw` plus one cache line, so a pixel's
     /// channels (read together by `U = G h` and the channel max) do not all fall into one
     /// set of the L1 cache, as they do at a stride of 16 KB (64 x 64 frames).
     lh: usize,
+    /// Spatial encoder channels, Conv1a's outputs (32).
     c: usize,
+    /// Hidden width of the channel attention's MLP.
     ah: usize,
+    /// Conv1a's taps per output channel plus its bias: `ci * 9 + 1`.
     k1: usize,
+    /// Channels of the difference stack fed to Conv4a (Concat of Table A1).
     cc: usize,
+    /// Conv4a's output channels (temporal encoder).
     tc: usize,
+    /// Channels of the map W (Conv4b's outputs).
     wc: usize,
+    /// Temporal kernel side (Conv4a and Conv4b: 8).
     k: usize,
+    /// Conv4a's stride.
     stride: usize,
+    /// Conv4a's output side.
     n4a: usize,
+    /// W's side, Conv4b's output side (12).
     nw: usize,
+    /// Values of W per sample, `wc * nw * nw`.
     flat_w: usize,
+    /// Fc1's output width, the shared feature.
     fd: usize,
+    /// The actor's first hidden width (FC2a).
     h0: usize,
+    /// The actor's second hidden width (FC2b).
     h1: usize,
+    /// The critic's hidden width (FC3a).
     ch: usize,
+    /// Action dimension (2: forward speed, yaw rate).
     a: usize,
 }
 

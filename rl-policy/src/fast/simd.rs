@@ -1,8 +1,14 @@
-//! Runtime dispatch of the engine's kernels: each is compiled three times (AVX-512,
-//! AVX2 + FMA, and the baseline), and the best the CPU has is chosen when it is called.
-//! The kernels spell their reductions out in fixed lanes, so every version computes the
-//! same floating-point operations in the same order: the result does not depend on the
-//! CPU.
+//! Runtime dispatch of the engine's kernels, the workspace's one pattern (as
+//! `tracking-baselines`' trackers'): each is compiled three times (AVX-512, AVX2 + FMA,
+//! and the baseline), the best the CPU has is chosen when it is called, and one
+//! process-wide switch ([`set_portable_kernels`]) forces the baseline.
+//!
+//! What is bit-identical: on one machine, every result, run after run and whatever the
+//! thread count (fixed chunks reduced in order). Across instruction sets, not: the
+//! intrinsic kernels (`rows`, `spectral`) use fused multiply-adds and their own blockings
+//! and Conv4b's frequency-domain path runs only with AVX2 + FMA, so another CPU's results
+//! agree to float precision, not bit for bit (`tests/portable.rs`: the portable kernels
+//! within 1e-4 of the reference's outputs and 1e-3 of its gradients, as the SIMD ones).
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
