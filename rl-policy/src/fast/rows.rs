@@ -68,6 +68,47 @@ impl Region {
     }
 }
 
+/// `m` rows of a row-major matrix operand, row stride `ld`.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Mat<'a> {
+    pub data: &'a [f32],
+    pub ld: usize,
+    pub m: usize,
+}
+
+impl<'a> Mat<'a> {
+    pub fn new(data: &'a [f32], ld: usize, m: usize) -> Self {
+        Self { data, ld, m }
+    }
+}
+
+/// A row-major output, row stride `ld`.
+#[derive(Debug)]
+pub(crate) struct MatMut<'a> {
+    pub data: &'a mut [f32],
+    pub ld: usize,
+}
+
+impl<'a> MatMut<'a> {
+    pub fn new(data: &'a mut [f32], ld: usize) -> Self {
+        Self { data, ld }
+    }
+}
+
+/// The windowed operand: tap `r` reads `src[offs[r] + s']` over the region's segments.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Windows<'a> {
+    pub src: &'a [f32],
+    pub offs: &'a [usize],
+    pub reg: &'a Region,
+}
+
+impl<'a> Windows<'a> {
+    pub fn new(src: &'a [f32], offs: &'a [usize], reg: &'a Region) -> Self {
+        Self { src, offs, reg }
+    }
+}
+
 fn check(src: &[f32], offs: &[usize], reg: &Region) {
     let top = offs.iter().copied().max().unwrap_or(0);
     assert!(
@@ -78,19 +119,22 @@ fn check(src: &[f32], offs: &[usize], reg: &Region) {
 
 /// `out[i * ldo + s] = [out +] [bias[i] +] sum_r w[i * ldw + r] * src[offs[r] + s']` over
 /// the region's segments (`s` compact, `s'` in `src`), for `i < m`.
-#[allow(clippy::too_many_arguments)]
 pub(crate) fn fwd(
-    out: &mut [f32],
-    ldo: usize,
-    w: &[f32],
-    ldw: usize,
-    m: usize,
-    src: &[f32],
-    offs: &[usize],
-    reg: &Region,
+    out: MatMut<'_>,
+    w: Mat<'_>,
+    x: Windows<'_>,
     bias: Option<&[f32]>,
     accumulate: bool,
 ) {
+    let (
+        MatMut { data: out, ld: ldo },
+        Mat {
+            data: w,
+            ld: ldw,
+            m,
+        },
+    ) = (out, w);
+    let Windows { src, offs, reg } = x;
     check(src, offs, reg);
     let kk = offs.len();
     assert!(
@@ -101,7 +145,15 @@ pub(crate) fn fwd(
     #[cfg(target_arch = "x86_64")]
     if !super::simd::portable_kernels() && std::is_x86_feature_detected!("avx512f") {
         // SAFETY: the feature is present; the asserts above bound every access.
-        unsafe { avx512::fwd(out, ldo, w, ldw, m, src, offs, &reg.segs, bias, accumulate) };
+        unsafe {
+            avx512::fwd(
+                MatMut::new(out, ldo),
+                Mat::new(w, ldw, m),
+                x,
+                bias,
+                accumulate,
+            )
+        };
         return;
     }
     #[cfg(target_arch = "x86_64")]
@@ -110,7 +162,15 @@ pub(crate) fn fwd(
         && std::is_x86_feature_detected!("fma")
     {
         // SAFETY: the features are present; the asserts above bound every access.
-        unsafe { avx2::fwd(out, ldo, w, ldw, m, src, offs, &reg.segs, bias, accumulate) };
+        unsafe {
+            avx2::fwd(
+                MatMut::new(out, ldo),
+                Mat::new(w, ldw, m),
+                x,
+                bias,
+                accumulate,
+            )
+        };
         return;
     }
     for i in 0..m {
@@ -139,17 +199,9 @@ pub(crate) fn fwd(
 /// fused multiply-adds, so the two agree bit for bit. Runs with AVX2 and FMA (and without
 /// AVX-512, whose `fwd` covers 16 lanes at once) for `m` a multiple of 16, and returns
 /// whether it did; otherwise it writes nothing and the caller uses [`fwd`].
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn fwd_t(
-    out: &mut [f32],
-    ldo: usize,
-    wt: &[f32],
-    m: usize,
-    src: &[f32],
-    offs: &[usize],
-    reg: &Region,
-    bias: &[f32],
-) -> bool {
+pub(crate) fn fwd_t(out: MatMut<'_>, wt: &[f32], m: usize, x: Windows<'_>, bias: &[f32]) -> bool {
+    let MatMut { data: out, ld: ldo } = out;
+    let Windows { src, offs, reg } = x;
     #[cfg(target_arch = "x86_64")]
     if !super::simd::portable_kernels()
         && m.is_multiple_of(16)
@@ -164,7 +216,7 @@ pub(crate) fn fwd_t(
         );
         assert!(bias.len() >= m, "bias too short");
         // SAFETY: the features are present; the asserts above bound every access.
-        unsafe { avx2::fwd_t(out, ldo, wt, m, src, offs, &reg.segs, bias) };
+        unsafe { avx2::fwd_t(MatMut::new(out, ldo), wt, m, x, bias) };
         return true;
     }
     let _ = (out, ldo, wt, m, src, offs, reg, bias);
@@ -172,19 +224,16 @@ pub(crate) fn fwd_t(
 }
 
 /// `dst[i * ldd + r] = [dst +] scale * sum_s a[i * lda + s] * src[offs[r] + s']`.
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn dot(
-    dst: &mut [f32],
-    ldd: usize,
-    a: &[f32],
-    lda: usize,
-    m: usize,
-    src: &[f32],
-    offs: &[usize],
-    reg: &Region,
-    scale: f32,
-    accumulate: bool,
-) {
+pub(crate) fn dot(dst: MatMut<'_>, a: Mat<'_>, x: Windows<'_>, scale: f32, accumulate: bool) {
+    let (
+        MatMut { data: dst, ld: ldd },
+        Mat {
+            data: a,
+            ld: lda,
+            m,
+        },
+    ) = (dst, a);
+    let Windows { src, offs, reg } = x;
     check(src, offs, reg);
     let nr = offs.len();
     assert!(
@@ -194,7 +243,15 @@ pub(crate) fn dot(
     #[cfg(target_arch = "x86_64")]
     if !super::simd::portable_kernels() && std::is_x86_feature_detected!("avx512f") {
         // SAFETY: the feature is present; the asserts above bound every access.
-        unsafe { avx512::dot(dst, ldd, a, lda, m, src, offs, &reg.segs, scale, accumulate) };
+        unsafe {
+            avx512::dot(
+                MatMut::new(dst, ldd),
+                Mat::new(a, lda, m),
+                x,
+                scale,
+                accumulate,
+            )
+        };
         return;
     }
     #[cfg(target_arch = "x86_64")]
@@ -203,7 +260,15 @@ pub(crate) fn dot(
         && std::is_x86_feature_detected!("fma")
     {
         // SAFETY: the features are present; the asserts above bound every access.
-        unsafe { avx2::dot(dst, ldd, a, lda, m, src, offs, &reg.segs, scale, accumulate) };
+        unsafe {
+            avx2::dot(
+                MatMut::new(dst, ldd),
+                Mat::new(a, lda, m),
+                x,
+                scale,
+                accumulate,
+            )
+        };
         return;
     }
     for i in 0..m {
@@ -234,18 +299,16 @@ pub(crate) fn dot(
 /// multiply-add each, so it agrees with `dot` to float precision (not bit for bit). Runs
 /// with AVX2 and FMA (and without AVX-512) for `m` a multiple of 16, and returns whether it
 /// did; otherwise it writes nothing and the caller uses [`dot`].
-#[allow(clippy::too_many_arguments)]
 pub(crate) fn dot_t(
-    dst: &mut [f32],
-    ldd: usize,
+    dst: MatMut<'_>,
     at: &[f32],
     m: usize,
-    src: &[f32],
-    offs: &[usize],
-    reg: &Region,
+    x: Windows<'_>,
     scale: f32,
     accumulate: bool,
 ) -> bool {
+    let MatMut { data: dst, ld: ldd } = dst;
+    let Windows { src, offs, reg } = x;
     #[cfg(target_arch = "x86_64")]
     if !super::simd::portable_kernels()
         && m.is_multiple_of(16)
@@ -260,7 +323,7 @@ pub(crate) fn dot_t(
             "operand too small"
         );
         // SAFETY: the features are present; the asserts above bound every access.
-        unsafe { avx2::dot_t(dst, ldd, at, m, src, offs, &reg.segs, scale, accumulate) };
+        unsafe { avx2::dot_t(MatMut::new(dst, ldd), at, m, x, scale, accumulate) };
         return true;
     }
     let _ = (dst, ldd, at, m, src, offs, reg, scale, accumulate);

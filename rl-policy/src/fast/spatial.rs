@@ -10,7 +10,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::Dims;
-use super::rows::{self, Region};
+use super::rows::{self, Mat, MatMut, Region, Windows};
 use super::simd::dispatch;
 
 mod backward;
@@ -367,14 +367,9 @@ fn conv1a(d: &Dims, w1aug: &[f32], frame: &[f32], s: &mut SpatialScratch, out: O
         None => &mut s.pre[..],
     };
     rows::fwd(
-        dst,
-        d.hw,
-        w1aug,
-        d.k1,
-        d.c,
-        &s.xpad,
-        &s.offs1,
-        &s.reg1,
+        MatMut::new(dst, d.hw),
+        Mat::new(w1aug, d.k1, d.c),
+        Windows::new(&s.xpad, &s.offs1, &s.reg1),
         Some(&s.b1),
         false,
     );
@@ -477,8 +472,8 @@ fn forward_imp(
     };
     conv_bn(d, p, &conv, kept, 0, c, pre, h, &mut pools, *want_argmax);
     attention(d, p, avg_c, max_c, hid_avg, hid_max, att, g);
-    taps(d, g, h, offs_h, reg_h, 0, 10, u);
-    channel_max(d, att, h, 0, hw, mx, amax, *want_argmax);
+    taps(d, g, Windows::new(h, offs_h, reg_h), 0..10, u);
+    channel_max(d, att, h, 0..hw, mx, amax, *want_argmax);
     spatial_att(d, p, &u[9 * hw..], mx, 0, n, sa);
     conv3b(d, p, u, sa, 0, n, z);
 }
@@ -496,11 +491,11 @@ dispatch! {
 }
 
 dispatch! {
-    fn taps_part => taps(d: &Dims, g: &[f32], h: &[f32], offs: &[usize], reg: &Region, r0: usize, r1: usize, u: &mut [f32])
+    fn taps_part => taps(d: &Dims, g: &[f32], h: Windows<'_>, rows: std::ops::Range<usize>, u: &mut [f32])
 }
 
 dispatch! {
-    fn channel_max_part => channel_max(d: &Dims, att: &[f32], h: &[f32], p0: usize, p1: usize, mx: &mut [f32], amax: &mut [f32], want_argmax: bool)
+    fn channel_max_part => channel_max(d: &Dims, att: &[f32], h: &[f32], pixels: std::ops::Range<usize>, mx: &mut [f32], amax: &mut [f32], want_argmax: bool)
 }
 
 dispatch! {
@@ -615,8 +610,8 @@ pub(crate) fn forward_halves(d: &Dims, p: &EncParams, jobs: &mut [FrameJob<'_>])
     }
     tasks.into_par_iter().for_each(
         |(h, att, g, (offs, reg), r0, r1, u, p0, p1, mx, amax, want)| {
-            taps_part(d, g, h, offs, reg, r0, r1, u);
-            channel_max_part(d, att, h, p0, p1, mx, amax, want);
+            taps_part(d, g, Windows::new(h, offs, reg), r0..r1, u);
+            channel_max_part(d, att, h, p0..p1, mx, amax, want);
         },
     );
     // Spatial attention, then Conv3b, by image rows.

@@ -494,8 +494,24 @@ fn fwd_t_bands(
     let n0 = bands[0].end;
     let n1 = bands[1].end;
     let (r0, r1) = rayon::join(
-        || rows::fwd_t(o0, n0, wt, m, src, offs, &bands[0], bias),
-        || rows::fwd_t(o1, n1, wt, m, src, offs, &bands[1], bias),
+        || {
+            rows::fwd_t(
+                rows::MatMut::new(o0, n0),
+                wt,
+                m,
+                rows::Windows::new(src, offs, &bands[0]),
+                bias,
+            )
+        },
+        || {
+            rows::fwd_t(
+                rows::MatMut::new(o1, n1),
+                wt,
+                m,
+                rows::Windows::new(src, offs, &bands[1]),
+                bias,
+            )
+        },
     );
     if !(r0 && r1) {
         return false;
@@ -533,18 +549,19 @@ fn forward_imp(
         let (planes, offs, reg) = (&sc.planes, &sc.offs4a, &sc.reg4a);
         let (bands, outs) = (&sc.bands4a, &mut sc.band_out);
         let done = (split && fwd_t_bands(a4, na, &p.w4a_t, d.tc, planes, offs, bands, p.b4a, outs))
-            || rows::fwd_t(a4, na, &p.w4a_t, d.tc, planes, offs, reg, p.b4a);
+            || rows::fwd_t(
+                rows::MatMut::new(a4, na),
+                &p.w4a_t,
+                d.tc,
+                rows::Windows::new(planes, offs, reg),
+                p.b4a,
+            );
         if !done {
             let wa = &p.w4a_eff;
             rows::fwd(
-                a4,
-                na,
-                wa,
-                d.f * k2,
-                d.tc,
-                planes,
-                offs,
-                reg,
+                rows::MatMut::new(a4, na),
+                rows::Mat::new(wa, d.f * k2, d.tc),
+                rows::Windows::new(planes, offs, reg),
                 Some(p.b4a),
                 false,
             );
@@ -562,17 +579,18 @@ fn forward_imp(
         let (bands, outs) = (&sc.bands4b, &mut sc.band_out);
         let (pad, offs) = (&sc.pad, &sc.offs4b);
         let done = (split && fwd_t_bands(w, nwn, &p.w4b_t, d.wc, pad, offs, bands, p.b4b, outs))
-            || rows::fwd_t(w, nwn, &p.w4b_t, d.wc, pad, offs, reg, p.b4b);
+            || rows::fwd_t(
+                rows::MatMut::new(w, nwn),
+                &p.w4b_t,
+                d.wc,
+                rows::Windows::new(pad, offs, reg),
+                p.b4b,
+            );
         if !done {
             rows::fwd(
-                w,
-                nwn,
-                p.w4b,
-                d.tc * k2,
-                d.wc,
-                &sc.pad,
-                &sc.offs4b,
-                reg,
+                rows::MatMut::new(w, nwn),
+                rows::Mat::new(p.w4b, d.tc * k2, d.wc),
+                rows::Windows::new(&sc.pad, &sc.offs4b, reg),
                 Some(p.b4b),
                 false,
             );

@@ -286,7 +286,7 @@ simd::dispatched! {
 simd::dispatched! {
     /// The correlation spectrum from the accumulators of `kernel_correlation`:
     /// auto (`same`): `(P[k] + P[-k]) / 2 + Q[k]`; cross: `C[k] - i (P[k] - P[-k]) / 4`.
-    #[allow(clippy::too_many_arguments)]
+
     pub(super) fn finish_correlation(
         acc: &mut [Complex32],
         pair_sq: &[f32],

@@ -2,7 +2,7 @@
 //! halves, each loaded under a lane mask (masked-off lanes are never read).
 use std::arch::x86_64::*;
 
-use super::Seg;
+use super::{Mat, MatMut, Seg, Windows};
 
 /// Lane masks of the two halves of a segment of `len` values.
 #[inline(always)]
@@ -79,19 +79,22 @@ unsafe fn fwd_block<const MR: usize, const FULL: bool>(
 /// Blocks of up to 6 rows (12 accumulators: enough independent FMA chains to cover
 /// the FMA latency on two ports).
 #[target_feature(enable = "avx2,fma")]
-#[allow(clippy::too_many_arguments)]
 pub(super) unsafe fn fwd(
-    out: &mut [f32],
-    ldo: usize,
-    w: &[f32],
-    ldw: usize,
-    m: usize,
-    src: &[f32],
-    offs: &[usize],
-    segs: &[Seg],
+    out: MatMut<'_>,
+    w: Mat<'_>,
+    x: Windows<'_>,
     bias: Option<&[f32]>,
     accumulate: bool,
 ) {
+    let (
+        MatMut { data: out, ld: ldo },
+        Mat {
+            data: w,
+            ld: ldw,
+            m,
+        },
+    ) = (out, w);
+    let (src, offs, segs) = (x.src, x.offs, &x.reg.segs[..]);
     // Full segments take blocks of 6 rows; partial ones (masked loads, e.g. Conv4b's
     // 12-wide rows) measured faster in blocks of 4.
     let rows = if segs.iter().all(|s| s.len == 16) {
@@ -177,17 +180,9 @@ unsafe fn fwd_t_block<const NP: usize>(
 }
 
 #[target_feature(enable = "avx2,fma")]
-#[allow(clippy::too_many_arguments)]
-pub(super) unsafe fn fwd_t(
-    out: &mut [f32],
-    ldo: usize,
-    wt: &[f32],
-    m: usize,
-    src: &[f32],
-    offs: &[usize],
-    segs: &[Seg],
-    bias: &[f32],
-) {
+pub(super) unsafe fn fwd_t(out: MatMut<'_>, wt: &[f32], m: usize, x: Windows<'_>, bias: &[f32]) {
+    let MatMut { data: out, ld: ldo } = out;
+    let (src, offs, segs) = (x.src, x.offs, &x.reg.segs[..]);
     for g in (0..m).step_by(16) {
         // SAFETY: rows g..g + 16 exist in `out`, `wt` and `bias`, and every segment's
         // positions in `out` and (after each tap's offset) `src` (checked by the caller).
@@ -259,18 +254,16 @@ unsafe fn dot_t_block<const NT: usize>(
 const DOT_T_CHUNK: usize = 96;
 
 #[target_feature(enable = "avx2,fma")]
-#[allow(clippy::too_many_arguments)]
 pub(super) unsafe fn dot_t(
-    dst: &mut [f32],
-    ldd: usize,
+    dst: MatMut<'_>,
     at: &[f32],
     m: usize,
-    src: &[f32],
-    offs: &[usize],
-    segs: &[Seg],
+    x: Windows<'_>,
     scale: f32,
     accumulate: bool,
 ) {
+    let MatMut { data: dst, ld: ldd } = dst;
+    let (src, offs, segs) = (x.src, x.offs, &x.reg.segs[..]);
     let nr = offs.len();
     let mut tmp = [0f32; DOT_T_CHUNK * 16];
     for g in (0..m).step_by(16) {
@@ -373,19 +366,22 @@ unsafe fn dot_block<const MR: usize, const NB: usize, const FULL: bool>(
 }
 
 #[target_feature(enable = "avx2,fma")]
-#[allow(clippy::too_many_arguments)]
 pub(super) unsafe fn dot(
-    dst: &mut [f32],
-    ldd: usize,
-    a: &[f32],
-    lda: usize,
-    m: usize,
-    src: &[f32],
-    offs: &[usize],
-    segs: &[Seg],
+    dst: MatMut<'_>,
+    a: Mat<'_>,
+    x: Windows<'_>,
     scale: f32,
     accumulate: bool,
 ) {
+    let (
+        MatMut { data: dst, ld: ldd },
+        Mat {
+            data: a,
+            ld: lda,
+            m,
+        },
+    ) = (dst, a);
+    let (src, offs, segs) = (x.src, x.offs, &x.reg.segs[..]);
     let nr = offs.len();
     let full = segs.iter().all(|sg| sg.len == 16);
     let mut i = 0;

@@ -1,6 +1,6 @@
 use std::arch::x86_64::*;
 
-use super::Seg;
+use super::{Mat, MatMut, Seg, Windows};
 
 #[inline(always)]
 fn mask(len: usize) -> __mmask16 {
@@ -54,19 +54,22 @@ unsafe fn fwd_block<const MR: usize>(
 }
 
 #[target_feature(enable = "avx512f")]
-#[allow(clippy::too_many_arguments)]
 pub(super) unsafe fn fwd(
-    out: &mut [f32],
-    ldo: usize,
-    w: &[f32],
-    ldw: usize,
-    m: usize,
-    src: &[f32],
-    offs: &[usize],
-    segs: &[Seg],
+    out: MatMut<'_>,
+    w: Mat<'_>,
+    x: Windows<'_>,
     bias: Option<&[f32]>,
     accumulate: bool,
 ) {
+    let (
+        MatMut { data: out, ld: ldo },
+        Mat {
+            data: w,
+            ld: ldw,
+            m,
+        },
+    ) = (out, w);
+    let (src, offs, segs) = (x.src, x.offs, &x.reg.segs[..]);
     let mut i = 0;
     while i < m {
         let mr = (m - i).min(4);
@@ -131,19 +134,22 @@ unsafe fn dot_block<const MR: usize, const NB: usize>(
 }
 
 #[target_feature(enable = "avx512f")]
-#[allow(clippy::too_many_arguments)]
 pub(super) unsafe fn dot(
-    dst: &mut [f32],
-    ldd: usize,
-    a: &[f32],
-    lda: usize,
-    m: usize,
-    src: &[f32],
-    offs: &[usize],
-    segs: &[Seg],
+    dst: MatMut<'_>,
+    a: Mat<'_>,
+    x: Windows<'_>,
     scale: f32,
     accumulate: bool,
 ) {
+    let (
+        MatMut { data: dst, ld: ldd },
+        Mat {
+            data: a,
+            ld: lda,
+            m,
+        },
+    ) = (dst, a);
+    let (src, offs, segs) = (x.src, x.offs, &x.reg.segs[..]);
     let nr = offs.len();
     let mut i = 0;
     while i < m {

@@ -33,14 +33,9 @@ fn both_kernels_match_plain_loops_on_ragged_windows() {
             let mut out = vec![1f32; m * n];
             let bias: Vec<f32> = (0..m).map(|i| 0.25 * i as f32).collect();
             fwd(
-                &mut out,
-                n,
-                &w,
-                kk,
-                m,
-                &src,
-                &offs,
-                &reg,
+                MatMut::new(&mut out, n),
+                Mat::new(&w, kk, m),
+                Windows::new(&src, &offs, &reg),
                 Some(&bias),
                 accumulate,
             );
@@ -49,7 +44,13 @@ fn both_kernels_match_plain_loops_on_ragged_windows() {
                 // The transposed kernel, where it runs, gives fwd's result bit for bit.
                 let wt: Vec<f32> = (0..kk * m).map(|j| w[(j % m) * kk + j / m]).collect();
                 let mut out_t = vec![f32::NAN; m * n];
-                if fwd_t(&mut out_t, n, &wt, m, &src, &offs, &reg, &bias) {
+                if fwd_t(
+                    MatMut::new(&mut out_t, n),
+                    &wt,
+                    m,
+                    Windows::new(&src, &offs, &reg),
+                    &bias,
+                ) {
                     assert_eq!(out_t, out, "fwd_t {m} {kk} {rows}x{cols}");
                 }
             }
@@ -73,11 +74,24 @@ fn both_kernels_match_plain_loops_on_ragged_windows() {
                 .map(|i| ((i * 3 % 7) as f32 - 3.0) * 0.2)
                 .collect();
             let mut d = vec![0.5f32; m * kk];
-            dot(&mut d, kk, &a, n, m, &src, &offs, &reg, 2.0, accumulate);
+            dot(
+                MatMut::new(&mut d, kk),
+                Mat::new(&a, n, m),
+                Windows::new(&src, &offs, &reg),
+                2.0,
+                accumulate,
+            );
             // The transposed kernel, where it runs, against the same sums.
             let a_t: Vec<f32> = (0..n * m).map(|j| a[(j % m) * n + j / m]).collect();
             let mut d_t = vec![0.5f32; m * kk];
-            let ran = dot_t(&mut d_t, kk, &a_t, m, &src, &offs, &reg, 2.0, accumulate);
+            let ran = dot_t(
+                MatMut::new(&mut d_t, kk),
+                &a_t,
+                m,
+                Windows::new(&src, &offs, &reg),
+                2.0,
+                accumulate,
+            );
             if !ran {
                 d_t.copy_from_slice(&d);
             }

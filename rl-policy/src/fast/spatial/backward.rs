@@ -11,8 +11,8 @@ use super::*;
 /// mode), which are known only after every frame: `dpre = mask (alpha g + m (beta + delta
 /// xhat))` per channel, so the three sums `A1 = sum mask g col^T`, `A2 = sum m mask col^T`,
 /// `A3 = sum m mask xhat col^T` are accumulated here and combined at the end.
-#[allow(clippy::too_many_arguments)]
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 pub(super) fn backward_imp(
     d: &Dims,
     p: &EncParams,
@@ -98,7 +98,11 @@ pub(super) fn backward_imp(
     }
     // U = G h with G = [w3 * att; att / C]: Hd = h dU^T gives dW3 and datt.
     rows::dot(
-        &mut s.hd, 10, &s.h, d.lh, c, &s.du, &s.offs_u, &s.reg_h, 1.0, false,
+        MatMut::new(&mut s.hd, 10),
+        Mat::new(&s.h, d.lh, c),
+        Windows::new(&s.du, &s.offs_u, &s.reg_h),
+        1.0,
+        false,
     );
     let datt = &mut s.datt;
     for ch in 0..c {
@@ -116,7 +120,11 @@ pub(super) fn backward_imp(
         }
     }
     rows::fwd(
-        &mut s.e, hw, &s.gt, 10, c, &s.du, &s.offs_u, &s.reg_h, None, false,
+        MatMut::new(&mut s.e, hw),
+        Mat::new(&s.gt, 10, c),
+        Windows::new(&s.du, &s.offs_u, &s.reg_h),
+        None,
+        false,
     );
     for q in 0..hw {
         let ch = s.amax[q] as usize;
@@ -239,14 +247,9 @@ pub(super) fn backward_imp(
     }
     // Conv1a's weight sums straight from the padded frame; the bias column is the plain sum.
     rows::dot(
-        &mut acc.a1,
-        d.k1,
-        &s.e,
-        hw,
-        c,
-        &s.xpad,
-        &s.offs1,
-        &s.reg1,
+        MatMut::new(&mut acc.a1, d.k1),
+        Mat::new(&s.e, hw, c),
+        Windows::new(&s.xpad, &s.offs1, &s.reg1),
         1.0,
         true,
     );
@@ -255,14 +258,9 @@ pub(super) fn backward_imp(
     }
     if train {
         rows::dot(
-            &mut acc.a23,
-            d.k1,
-            &s.blk,
-            hw,
-            2 * c,
-            &s.xpad,
-            &s.offs1,
-            &s.reg1,
+            MatMut::new(&mut acc.a23, d.k1),
+            Mat::new(&s.blk, hw, 2 * c),
+            Windows::new(&s.xpad, &s.offs1, &s.reg1),
             mult,
             true,
         );

@@ -2,6 +2,8 @@
 //! batch norm, the channel attention, the taps of `U = G h`, the channel max, the spatial
 //! attention, Conv3b), shared by the whole-frame pass and the two halves.
 
+use std::ops::Range;
+
 use super::*;
 
 /// Conv1a's padded input and taps, read by both halves.
@@ -23,8 +25,8 @@ pub(super) struct Pools<'a> {
 /// Conv1a + ReLU + BN for channels `c0..c1` (`pre`, `h` and the pools hold those channels
 /// only) and the channel pools: Conv1a from the padded frame, or the `kept` pre-activations
 /// (every channel).
-#[allow(clippy::too_many_arguments)]
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 pub(super) fn conv_bn(
     d: &Dims,
     p: &EncParams,
@@ -42,14 +44,9 @@ pub(super) fn conv_bn(
         Some(k) => &k[c0 * hw..c1 * hw],
         None => {
             rows::fwd(
-                pre,
-                hw,
-                &p.w1aug[c0 * d.k1..c1 * d.k1],
-                d.k1,
-                c1 - c0,
-                conv.xpad,
-                conv.offs,
-                conv.reg,
+                MatMut::new(pre, hw),
+                Mat::new(&p.w1aug[c0 * d.k1..c1 * d.k1], d.k1, c1 - c0),
+                Windows::new(conv.xpad, conv.offs, conv.reg),
                 Some(&conv.b1[c0..c1]),
                 false,
             );
@@ -75,8 +72,8 @@ pub(super) fn conv_bn(
 
 /// Channel attention: the shared MLP on the average- and max-pooled descriptors; then `G
 /// = [w3 * att; att / C]`.
-#[allow(clippy::too_many_arguments)]
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 pub(super) fn attention(
     d: &Dims,
     p: &EncParams,
@@ -117,50 +114,35 @@ pub(super) fn attention(
     }
 }
 
-/// Rows `r0..r1` of `U = G h` (Conv3b's nine taps of the attended maps, then their channel
-/// mean) into `u`: a product of [`rows::fwd`] with one tap per channel, which reads `h`
-/// in place (a general matrix product would first pack all of it).
-#[allow(clippy::too_many_arguments)]
+/// Rows `rows` of `U = G h` (Conv3b's nine taps of the attended maps, then their channel
+/// mean) into `u`: a product of [`rows::fwd`] with one tap per channel, whose windows `h`
+/// (the maps, one tap per channel) it reads in place (a general matrix product would
+/// first pack all of it).
 #[inline(always)]
-pub(super) fn taps(
-    d: &Dims,
-    g: &[f32],
-    h: &[f32],
-    offs: &[usize],
-    reg: &Region,
-    r0: usize,
-    r1: usize,
-    u: &mut [f32],
-) {
+pub(super) fn taps(d: &Dims, g: &[f32], h: Windows<'_>, rows: Range<usize>, u: &mut [f32]) {
     let c = d.c;
     rows::fwd(
-        u,
-        d.hw,
-        &g[r0 * c..r1 * c],
-        c,
-        r1 - r0,
+        MatMut::new(u, d.hw),
+        Mat::new(&g[rows.start * c..rows.end * c], c, rows.len()),
         h,
-        offs,
-        reg,
         None,
         false,
     );
 }
 
-/// The channel max of the attended maps at pixels `p0..p1` (`mx`, `amax` hold those), and
-/// (for the backward pass only) which channel gave it (first on ties).
-#[allow(clippy::too_many_arguments)]
+/// The channel max of the attended maps at `pixels` (`mx`, `amax` hold those), and (for
+/// the backward pass only) which channel gave it (first on ties).
 #[inline(always)]
 pub(super) fn channel_max(
     d: &Dims,
     att: &[f32],
     h: &[f32],
-    p0: usize,
-    p1: usize,
+    pixels: Range<usize>,
     mx: &mut [f32],
     amax: &mut [f32],
     want_argmax: bool,
 ) {
+    let (p0, p1) = (pixels.start, pixels.end);
     mx.fill(f32::NEG_INFINITY);
     for ch in 0..d.c {
         let a = att[ch];
@@ -185,7 +167,6 @@ pub(super) fn channel_max(
 
 /// Spatial attention on output rows `y0..y1` (`out` holds those): 3x3 conv of [mean, max],
 /// sigmoid.
-#[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub(super) fn spatial_att(
     d: &Dims,

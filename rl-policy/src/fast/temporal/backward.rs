@@ -81,8 +81,8 @@ pub(super) fn linear_back(
 /// Backward pass for one chunk of `count` samples starting at `s0`: accumulates the
 /// parameter gradients into `grad` (flat layout, offsets `o`) and writes each sample's
 /// gradient of its frames' Z (`count x f x hw`) into `dz`.
-#[allow(clippy::too_many_arguments)]
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 pub(super) fn backward_imp(
     d: &Dims,
     p: &TParams<'_>,
@@ -223,8 +223,21 @@ pub(super) fn backward_imp(
         }
         let g4b = &mut grad[o.w4b..o.w4b + d.wc * d.tc * k2];
         let (pad, offs, reg) = (&sc.pad, &sc.offs4b, &sc.reg4b);
-        if !rows::dot_t(g4b, d.tc * k2, &sc.dwt, d.wc, pad, offs, reg, 1.0, true) {
-            rows::dot(g4b, d.tc * k2, &sc.dw, nwn, d.wc, pad, offs, reg, 1.0, true);
+        if !rows::dot_t(
+            rows::MatMut::new(g4b, d.tc * k2),
+            &sc.dwt,
+            d.wc,
+            rows::Windows::new(pad, offs, reg),
+            1.0,
+            true,
+        ) {
+            rows::dot(
+                rows::MatMut::new(g4b, d.tc * k2),
+                rows::Mat::new(&sc.dw, nwn, d.wc),
+                rows::Windows::new(pad, offs, reg),
+                1.0,
+                true,
+            );
         }
         let dcol = &mut sc.dcol[..d.tc * k2 * wide];
         matmul(
