@@ -11,7 +11,7 @@ use target_walker::TargetMotion;
 
 use crate::error::{Error, Result};
 use crate::labels::log_motion_in_depth;
-use crate::parts::{LowLevel, Parts, Vehicle, body_primitives};
+use crate::parts::{Parts, body_primitives};
 use crate::props::Prop;
 use crate::reward::{polar, reward};
 use crate::scenario::{ActionMode, Scenario};
@@ -113,8 +113,8 @@ pub struct Step<'a> {
 /// [`TrackingEnv::with_parts`] takes any.
 pub struct TrackingEnv {
     scenario: Scenario,
-    quad: Vehicle,
-    ctrl: LowLevel,
+    quad: Box<dyn Dynamics + Send>,
+    ctrl: Box<dyn Controller + Send>,
     estimator: SensorEstimator,
     range_scene: RangeScene,
     walker: Box<dyn TargetMotion + Send>,
@@ -142,8 +142,8 @@ impl TrackingEnv {
     /// [`TrackingEnv::reset`] before stepping.
     pub fn new(scenario: Scenario) -> Result<Self> {
         scenario.validate()?;
-        let (quad, ctrl, walker, camera) = Parts::paper_inline(&scenario)?;
-        Self::assemble(scenario, quad, ctrl, walker, camera)
+        let parts = Parts::paper(&scenario)?;
+        Self::with_parts(scenario, parts)
     }
 
     /// An environment for `scenario` flown with `parts` (the scenario still sets the
@@ -157,19 +157,13 @@ impl TrackingEnv {
             target,
             camera,
         } = parts;
-        Self::assemble(
-            scenario,
-            Vehicle::Other(dynamics),
-            LowLevel::Other(controller),
-            target,
-            camera,
-        )
+        Self::assemble(scenario, dynamics, controller, target, camera)
     }
 
     fn assemble(
         scenario: Scenario,
-        quad: Vehicle,
-        ctrl: LowLevel,
+        quad: Box<dyn Dynamics + Send>,
+        ctrl: Box<dyn Controller + Send>,
         walker: Box<dyn TargetMotion + Send>,
         camera: Box<dyn Camera + Send>,
     ) -> Result<Self> {
@@ -250,7 +244,7 @@ impl TrackingEnv {
 
     /// The vehicle.
     pub fn dynamics(&self) -> &dyn Dynamics {
-        &self.quad
+        self.quad.as_ref()
     }
 
     /// The target.
