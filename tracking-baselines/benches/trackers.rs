@@ -8,11 +8,9 @@ use tracking_baselines::{ImageView, Kcf, Mil, Tracker};
 use tracking_env::Scenario;
 
 fn person_seq() -> Sequence {
-    let mut sc = Scenario::from_path(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../tracking-env/scenarios/train.toml"
-    ))
-    .expect("scenario");
+    let mut sc = Scenario::shipped("train")
+        .expect("shipped")
+        .expect("scenario");
     sc.walker.appearance = tracking_env::target_walker::Appearance::RandomPerEpisode;
     person(&sc, 1, 200).expect("sequence")
 }

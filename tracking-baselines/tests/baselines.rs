@@ -8,11 +8,9 @@ use tracking_env::Scenario;
 /// The training scenario with one palette per episode: a passive tracker cannot follow
 /// clothes that change colour at every step (the paper's visual randomisation).
 fn person_scenario() -> Scenario {
-    let mut sc = Scenario::from_path(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../tracking-env/scenarios/train.toml"
-    ))
-    .unwrap();
+    let mut sc = Scenario::shipped("train")
+        .expect("shipped")
+        .expect("scenario");
     sc.walker.appearance = tracking_env::target_walker::Appearance::RandomPerEpisode;
     sc
 }
