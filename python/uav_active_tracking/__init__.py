@@ -1,4 +1,4 @@
-"""A quadrotor that follows a walking person from its camera: the tracking-bench
+"""A quadrotor that follows a walking person from its camera: the tracking-env
 environment (Rust) as Gymnasium environments, and the Table A1 network's checkpoints.
 
 >>> import uav_active_tracking as uat

@@ -6,7 +6,7 @@ use std::hint::black_box;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use ppo_aux::VecEnv;
-use tracking_env::oracle::oracle_actions;
+use tracking_env::vec_env::oracle_actions;
 use tracking_env::{Oracle, OracleGains, Parts, Scenario, TrackingEnv, TrackingVecEnv};
 
 fn bench(c: &mut Criterion) {

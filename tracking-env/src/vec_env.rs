@@ -382,3 +382,18 @@ impl VecEnv for TrackingVecEnv {
         Ok(())
     }
 }
+
+/// Fills `actions` (2 per environment) with the oracles' actions for every environment of
+/// a batch, resetting an oracle when its environment has just started an episode.
+pub fn oracle_actions(venv: &TrackingVecEnv, oracles: &mut [crate::Oracle], actions: &mut [f32]) {
+    for ((env, o), a) in venv
+        .envs()
+        .zip(oracles.iter_mut())
+        .zip(actions.chunks_mut(2))
+    {
+        if env.info().step == 0 {
+            o.reset();
+        }
+        a.copy_from_slice(&o.act(env.info()));
+    }
+}

@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use anyhow::bail;
 use ppo_aux::VecEnv;
-use tracking_env::oracle::oracle_actions;
+use tracking_env::vec_env::oracle_actions;
 use tracking_env::{Oracle, OracleGains, Scenario, TrackingVecEnv};
 
 /// The arguments of `tracking-bench bench`.
