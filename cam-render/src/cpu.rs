@@ -91,8 +91,14 @@ impl CpuRenderer {
     }
 
     /// Renders into `buf` at the internal resolution; returns the union of the target
-    /// primitives' screen rectangles (where the mask can be non-zero).
-    fn render_internal(&self, scene: &Scene, pose: &CameraPose, buf: &mut Frame) -> Option<Rect> {
+    /// primitives' screen rectangles (where the mask can be non-zero) and the number of
+    /// internal pixels the target covers with every other primitive removed.
+    fn render_internal(
+        &self,
+        scene: &Scene,
+        pose: &CameraPose,
+        buf: &mut Frame,
+    ) -> (Option<Rect>, u32) {
         let (w, h) = (self.iw as usize, self.ih as usize);
         let r = pose.rotation;
         let (r0, r1, r2) = (r.x_axis, r.y_axis, r.z_axis);
@@ -182,10 +188,19 @@ impl CpuRenderer {
                 }
             }
         }
-        // Primitives, each over its projected bounding box.
+        // Primitives, each over its projected bounding box: the target's first, so that the
+        // mask then counts its unoccluded pixels; the nearest surface wins in either order.
         let (amb, dif) = (scene.light.ambient, scene.light.intensity);
         let mut target_rect: Option<Rect> = None;
-        for p in &scene.primitives {
+        let mut unoccluded = 0;
+        let targets = scene.primitives.iter().filter(|p| p.target);
+        let others = scene.primitives.iter().filter(|p| !p.target);
+        let mut others_started = false;
+        for p in targets.chain(others) {
+            if !p.target && !others_started {
+                others_started = true;
+                unoccluded = count_mask(buf, target_rect);
+            }
             let Some((i0, i1, j0, j1)) = self.screen_rect(p, pose, f_int) else {
                 continue;
             };
@@ -212,7 +227,10 @@ impl CpuRenderer {
                 }
             }
         }
-        target_rect
+        if !others_started {
+            unoccluded = count_mask(buf, target_rect);
+        }
+        (target_rect, unoccluded)
     }
 
     /// The inclusive pixel rectangle `(i0, i1, j0, j1)` that can show `p`, or `None`: the
@@ -271,6 +289,11 @@ impl Camera for CpuRenderer {
         &self.model
     }
 
+    fn set_ground(&mut self, ground: GroundTexture) -> Result<()> {
+        CpuRenderer::set_ground(self, ground);
+        Ok(())
+    }
+
     fn render(&mut self, scene: &Scene, pose: &CameraPose, frame: &mut Frame) -> Result<()> {
         let cfg = self.model.config;
         if frame.width != cfg.width || frame.height != cfg.height {
@@ -288,18 +311,81 @@ impl Camera for CpuRenderer {
         self.ensure_shaded(l.ambient + l.intensity * up);
         match self.scratch.take() {
             None => {
-                let rect = self.render_internal(scene, pose, frame);
+                let (rect, unoccluded) = self.render_internal(scene, pose, frame);
                 frame.update_target_stats_in(rect);
+                frame.unoccluded_pixels = unoccluded;
             }
             Some(mut buf) => {
-                self.render_internal(scene, pose, &mut buf);
+                let (_, unoccluded) = self.render_internal(scene, pose, &mut buf);
                 downsample(&buf, frame, cfg.supersample as usize);
                 self.scratch = Some(buf);
                 frame.update_target_stats();
+                let n = cfg.supersample * cfg.supersample;
+                frame.unoccluded_pixels = (unoccluded + n / 2) / n;
             }
         }
         Ok(())
     }
+}
+
+/// The mask's pixel count over the inclusive rectangle (zero without one).
+fn count_mask(buf: &Frame, rect: Option<Rect>) -> u32 {
+    let Some((i0, i1, j0, j1)) = rect else {
+        return 0;
+    };
+    let w = buf.width as usize;
+    (j0..=j1)
+        .map(|j| {
+            buf.mask[j * w + i0..=j * w + i1]
+                .iter()
+                .map(|&m| m as u32)
+                .sum::<u32>()
+        })
+        .sum()
+}
+
+/// The number of pixels of a `model` frame from `pose` that show `scene`'s target when every
+/// other primitive is removed (a target-only ray cast: a fallback for backends that draw
+/// everything in one pass).
+pub(crate) fn unoccluded_target_pixels(
+    model: &CameraModel,
+    scene: &Scene,
+    pose: &CameraPose,
+) -> u32 {
+    let cfg = &model.config;
+    let (w, h) = (cfg.width as usize, cfg.height as usize);
+    let f = model.focal;
+    let r = pose.rotation;
+    let mut n = 0;
+    let targets: Vec<_> = scene
+        .primitives
+        .iter()
+        .filter(|p| p.target)
+        .map(|p| p.shape.prepare(pose.position))
+        .collect();
+    if targets.is_empty() {
+        return 0;
+    }
+    for j in 0..h {
+        let y = (j as f32 + 0.5 - 0.5 * h as f32) / f;
+        for i in 0..w {
+            let x = (i as f32 + 0.5 - 0.5 * w as f32) / f;
+            let d = r.x_axis * x + r.y_axis * y + r.z_axis;
+            let ground = if d.z < 0.0 && pose.position.z > 0.0 {
+                -pose.position.z / d.z
+            } else {
+                cfg.far
+            };
+            let far = ground.min(cfg.far);
+            if targets
+                .iter()
+                .any(|t| t.intersect(d, cfg.near, far).is_some())
+            {
+                n += 1;
+            }
+        }
+    }
+    n
 }
 
 /// `floor(v)` modulo 2^22 as the low bits of an integer, for |v| < 2^22: adding 1.5 * 2^23
@@ -339,5 +425,36 @@ fn downsample(src: &Frame, dst: &mut Frame, ss: usize) {
             dst.mask[k] = (2 * cover >= n) as u8;
             dst.depth[k] = depth;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::camera::CameraConfig;
+    use glam::Quat;
+
+    #[test]
+    fn the_fallback_count_matches_the_two_pass_count() {
+        let mut cam = CpuRenderer::new(CameraConfig::default(), GroundTexture::default()).unwrap();
+        let mut scene = Scene::default();
+        scene.add_post(1.5, 0.05, 2.0, [200, 200, 200]);
+        scene.set_target([crate::scene::Primitive {
+            shape: crate::scene::Shape::Capsule {
+                a: Vec3::new(3.0, 0.0, 0.3),
+                b: Vec3::new(3.0, 0.0, 1.5),
+                radius: 0.25,
+            },
+            color: [200, 30, 30],
+            target: true,
+        }]);
+        let pose = cam.model().pose(Vec3::new(0.0, 0.0, 2.0), Quat::IDENTITY);
+        let mut f = cam.new_frame();
+        cam.render(&scene, &pose, &mut f).unwrap();
+        assert!(f.target_pixels < f.unoccluded_pixels);
+        assert_eq!(
+            unoccluded_target_pixels(cam.model(), &scene, &pose),
+            f.unoccluded_pixels
+        );
     }
 }

@@ -56,6 +56,10 @@ pub struct Frame {
     pub bbox: Option<BBox>,
     /// Number of target pixels.
     pub target_pixels: u32,
+    /// Number of pixels the target would cover with every other primitive removed (its
+    /// projected, unoccluded size: `1 - target_pixels / unoccluded_pixels` is the share
+    /// hidden by occluders).
+    pub unoccluded_pixels: u32,
 }
 
 impl Frame {
@@ -70,6 +74,7 @@ impl Frame {
             depth: vec![0.0; n],
             bbox: None,
             target_pixels: 0,
+            unoccluded_pixels: 0,
         }
     }
 

@@ -11,6 +11,7 @@
 
 pub mod camera;
 pub mod cpu;
+pub mod effects;
 pub mod error;
 pub mod frame;
 pub mod gpu;
@@ -21,6 +22,7 @@ pub use glam;
 
 pub use camera::{Backend, CameraConfig, CameraModel, CameraPose};
 pub use cpu::CpuRenderer;
+pub use effects::Effects;
 pub use error::{Error, Result};
 pub use frame::{BBox, Frame};
 pub use gpu::WgpuRenderer;
@@ -48,6 +50,16 @@ pub trait Camera {
     fn new_frame(&self) -> Frame {
         Frame::new(self.model().config.width, self.model().config.height)
     }
+
+    /// Replaces the ground texture (per-episode lighting and ground randomisation). A
+    /// camera of your own that draws a fixed ground says so with an error.
+    fn set_ground(&mut self, ground: GroundTexture) -> Result<()> {
+        let _ = ground;
+        Err(Error::Invalid {
+            name: "ground",
+            reason: "this camera cannot change its ground texture".into(),
+        })
+    }
 }
 
 impl<T: Camera + ?Sized> Camera for &mut T {
@@ -60,6 +72,9 @@ impl<T: Camera + ?Sized> Camera for &mut T {
     fn new_frame(&self) -> Frame {
         (**self).new_frame()
     }
+    fn set_ground(&mut self, ground: GroundTexture) -> Result<()> {
+        (**self).set_ground(ground)
+    }
 }
 
 impl<T: Camera + ?Sized> Camera for Box<T> {
@@ -71,5 +86,8 @@ impl<T: Camera + ?Sized> Camera for Box<T> {
     }
     fn new_frame(&self) -> Frame {
         (**self).new_frame()
+    }
+    fn set_ground(&mut self, ground: GroundTexture) -> Result<()> {
+        (**self).set_ground(ground)
     }
 }

@@ -108,6 +108,31 @@ fn the_mask_is_exactly_where_the_targets_depth_wins() {
 }
 
 #[test]
+fn the_unoccluded_count_is_the_target_alone_and_an_occluder_hides_part_of_it() {
+    for seed in 0..5 {
+        let (mut scene, pose, mut cam) = standard_scene(seed);
+        // A post between the camera and the person.
+        let mid = pose.position
+            + (scene.primitives.last().unwrap().shape.bounding_sphere().0 - pose.position) * 0.5;
+        scene.add_box(mid.x, mid.y, Vec3::new(0.08, 0.08, 1.0), [90, 90, 90]);
+        let mut all = cam.new_frame();
+        cam.render(&scene, &pose, &mut all).unwrap();
+        let mut only = scene.clone();
+        only.primitives.retain(|p| p.target);
+        let mut tg = cam.new_frame();
+        cam.render(&only, &pose, &mut tg).unwrap();
+        assert_eq!(all.unoccluded_pixels, tg.target_pixels, "seed {seed}");
+        assert_eq!(tg.unoccluded_pixels, tg.target_pixels, "seed {seed}");
+        assert!(
+            all.target_pixels < all.unoccluded_pixels,
+            "seed {seed}: {} of {}",
+            all.target_pixels,
+            all.unoccluded_pixels
+        );
+    }
+}
+
+#[test]
 fn ground_depth_equals_the_analytic_distance() {
     let mut cam = renderer();
     let mut frame = cam.new_frame();

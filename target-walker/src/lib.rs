@@ -22,7 +22,7 @@ pub use glam;
 pub use appearance::{Appearance, BodyPart, Palette};
 pub use body::{BodyConfig, PRIMITIVES, Primitive, Shape};
 pub use error::{Error, Result};
-pub use path::{Path, RandomPathConfig};
+pub use path::{HairpinPathConfig, Path, RandomPathConfig};
 pub use speed::{SpeedProfile, SpeedState};
 pub use spline::BSpline;
 pub use walker::{PathSpec, TargetMotion, TargetState, Walker, WalkerConfig};

@@ -173,6 +173,123 @@ impl RandomPathConfig {
     }
 }
 
+/// A random path that turns round: `legs` legs, each about `leg_length` long, joined by
+/// hairpin turns `turn_width` wide, so that the person walks away from the camera, turns
+/// and walks back towards and past it (a deviation from the paper's paths, which never
+/// turn by more than their lateral spread allows).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct HairpinPathConfig {
+    /// Start of the path, world x and y, m.
+    pub start: [f64; 2],
+    /// Mean direction of the first leg, rad (counter-clockwise from world x).
+    pub heading: f64,
+    /// The first leg's direction is uniform within `heading +- heading_spread`, rad.
+    pub heading_spread: f64,
+    /// Each leg's length is uniform in `[low, high]`, m.
+    pub leg_length: [f64; 2],
+    /// Number of legs (2: out and back).
+    pub legs: usize,
+    /// Distance between the legs of a hairpin, m.
+    pub turn_width: f64,
+    /// Largest lateral offset of a leg's midpoint, m.
+    pub lateral_jitter: f64,
+}
+
+impl Default for HairpinPathConfig {
+    fn default() -> Self {
+        Self {
+            start: [0.0, 0.0],
+            heading: 0.0,
+            heading_spread: 0.5,
+            leg_length: [6.0, 12.0],
+            legs: 2,
+            turn_width: 1.5,
+            lateral_jitter: 0.5,
+        }
+    }
+}
+
+impl HairpinPathConfig {
+    /// Checks the settings.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.start.iter().all(|v| v.is_finite())
+            && self.heading.is_finite()
+            && self.heading_spread.is_finite())
+        {
+            return Err(crate::Error::NonFinite(
+                "path.start, path.heading or path.heading_spread".into(),
+            ));
+        }
+        let [lo, hi] = self.leg_length;
+        if !(lo.is_finite() && hi.is_finite() && 0.5 <= lo && lo <= hi) {
+            return Err(invalid(
+                "path.leg_length",
+                format!("need 0.5 <= low <= high, got [{lo}, {hi}]"),
+            ));
+        }
+        if !(2..=16).contains(&self.legs) {
+            return Err(invalid(
+                "path.legs",
+                format!("must be in 2..=16, got {}", self.legs),
+            ));
+        }
+        if !(self.turn_width.is_finite() && self.turn_width >= 0.2) {
+            return Err(invalid(
+                "path.turn_width",
+                format!("must be finite and at least 0.2 m, got {}", self.turn_width),
+            ));
+        }
+        if !(self.lateral_jitter.is_finite() && self.lateral_jitter >= 0.0) {
+            return Err(invalid(
+                "path.lateral_jitter",
+                format!(
+                    "must be finite and non-negative, got {}",
+                    self.lateral_jitter
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Draws the control polygon: per leg a jittered midpoint and its end, and between two
+    /// legs the apex of the hairpin, all on one side (drawn per episode).
+    pub fn sample_waypoints(&self, rng: &mut impl Rng) -> Result<Vec<DVec2>> {
+        self.validate()?;
+        let mut p = DVec2::from(self.start);
+        let mut dir = DVec2::from_angle(
+            self.heading + self.heading_spread * (2.0 * rng.random::<f64>() - 1.0),
+        );
+        let side = if rng.random::<bool>() { 1.0 } else { -1.0 };
+        let [lo, hi] = self.leg_length;
+        let w = self.turn_width;
+        let mut pts = vec![p];
+        for leg in 0..self.legs {
+            let len = lo + (hi - lo) * rng.random::<f64>();
+            let left = dir.perp() * side;
+            let jitter = self.lateral_jitter * (2.0 * rng.random::<f64>() - 1.0);
+            pts.push(p + dir * (0.5 * len) + left * jitter);
+            let end = p + dir * len;
+            pts.push(end);
+            if leg + 1 < self.legs {
+                pts.push(end + dir * (0.5 * w) + left * (0.5 * w));
+                p = end + left * w;
+                pts.push(p);
+                dir = -dir;
+            }
+        }
+        Ok(pts)
+    }
+
+    /// The farthest any path it draws can get from its start, m.
+    pub fn reach(&self) -> f64 {
+        self.leg_length[1]
+            + 0.5 * self.turn_width
+            + self.lateral_jitter
+            + self.legs as f64 * self.turn_width
+    }
+}
+
 /// A smooth path parameterised by arc length.
 #[derive(Debug, Clone)]
 pub struct Path {

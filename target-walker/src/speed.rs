@@ -29,9 +29,13 @@ pub enum SpeedProfile {
     },
     /// Random segments of steady walking: each lasts a duration uniform in
     /// `[min_duration, max_duration]` s and holds one speed, 0 (standing) with probability
-    /// `stop_probability`, otherwise uniform in `[0, max]` (a deviation from the paper's
-    /// per-step draw for training variety: long stretches near `max`, and stops).
+    /// `stop_probability`, otherwise uniform in `[min, max]` (a deviation from the paper's
+    /// per-step draw for training variety: long stretches near `max`, and stops; people walk
+    /// at 1.0-1.5 m/s, so `min = 0.8, max = 1.6` is walking and brisk walking pace).
     RandomSegments {
+        /// Smallest walking speed, m/s (default 0).
+        #[serde(default)]
+        min: f64,
         /// Largest speed, m/s.
         max: f64,
         /// Shortest segment, s.
@@ -77,12 +81,20 @@ impl SpeedProfile {
         match self {
             SpeedProfile::Random { max } => check("speed.max", *max),
             SpeedProfile::RandomSegments {
+                min,
                 max,
                 min_duration,
                 max_duration,
                 stop_probability,
             } => {
+                check("speed.min", *min)?;
                 check("speed.max", *max)?;
+                if min > max {
+                    return Err(invalid(
+                        "speed.min",
+                        format!("must be at most max ({max}), got {min}"),
+                    ));
+                }
                 if !(min_duration.is_finite() && *min_duration > 0.0) {
                     return Err(invalid(
                         "speed.min_duration",
@@ -95,7 +107,7 @@ impl SpeedProfile {
                         format!("must be finite and at least min_duration, got {max_duration}"),
                     ));
                 }
-                if !(0.0..=1.0).contains(stop_probability) {
+                if !(stop_probability.is_finite() && (0.0..=1.0).contains(stop_probability)) {
                     return Err(invalid(
                         "speed.stop_probability",
                         format!("must be in [0, 1], got {stop_probability}"),
@@ -142,6 +154,7 @@ impl SpeedProfile {
         match self {
             SpeedProfile::Random { max } => max * rng.random::<f64>(),
             SpeedProfile::RandomSegments {
+                min,
                 max,
                 min_duration,
                 max_duration,
@@ -159,7 +172,7 @@ impl SpeedProfile {
                     state.segment_speed = if rng.random::<f64>() < *stop_probability {
                         0.0
                     } else {
-                        max * rng.random::<f64>()
+                        min + (max - min) * rng.random::<f64>()
                     };
                 }
                 state.segment_speed

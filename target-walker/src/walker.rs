@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use crate::appearance::{Appearance, Palette};
 use crate::body::{BodyConfig, PRIMITIVES, Primitive, Shape};
 use crate::error::{Error, Result};
-use crate::path::{Path, RandomPathConfig};
+use crate::path::{HairpinPathConfig, Path, RandomPathConfig};
 use crate::speed::{SpeedProfile, SpeedState};
 
 /// Where the path comes from.
@@ -17,6 +17,9 @@ use crate::speed::{SpeedProfile, SpeedState};
 pub enum PathSpec {
     /// A new random path at every reset (the paper's path randomisation).
     Random(RandomPathConfig),
+    /// A new random path with hairpin turns at every reset: the person walks away, turns
+    /// round and walks back towards and past the camera.
+    Hairpin(HairpinPathConfig),
     /// A fixed path: the control polygon of a clamped cubic B-spline (world x, y in m). The
     /// path starts at the first point, ends at the last and is pulled towards the others.
     Waypoints {
@@ -73,6 +76,7 @@ impl WalkerConfig {
         self.body.validate()?;
         match &self.path {
             PathSpec::Random(r) => r.validate(),
+            PathSpec::Hairpin(h) => h.validate(),
             PathSpec::Waypoints { points } => Path::from_waypoints(&to_points(points)).map(|_| ()),
         }
     }
@@ -300,6 +304,7 @@ impl Walker {
 fn build_path(spec: &PathSpec, rng: &mut ChaCha8Rng) -> Result<Path> {
     match spec {
         PathSpec::Random(r) => Path::random(r, rng),
+        PathSpec::Hairpin(h) => Path::from_waypoints(&h.sample_waypoints(rng)?),
         PathSpec::Waypoints { points } => Path::from_waypoints(&to_points(points)),
     }
 }
@@ -307,7 +312,7 @@ fn build_path(spec: &PathSpec, rng: &mut ChaCha8Rng) -> Result<Path> {
 impl TargetMotion for Walker {
     fn reset(&mut self, seed: u64) -> Result<()> {
         self.rng = ChaCha8Rng::seed_from_u64(seed);
-        if let PathSpec::Random(_) = self.config.path {
+        if let PathSpec::Random(_) | PathSpec::Hairpin(_) = self.config.path {
             self.path = build_path(&self.config.path, &mut self.rng)?;
         }
         self.state.palette = match self.config.appearance {

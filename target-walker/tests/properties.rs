@@ -271,7 +271,8 @@ proptest! {
     /// speeds.
     #[test]
     fn random_segments_hold_steady_speeds(
-        max in 0.1f64..1.0,
+        min in 0.0f64..1.0,
+        span in 0.1f64..1.0,
         min_d in 0.2f64..2.0,
         extra in 0.0f64..3.0,
         stop in 0.0f64..1.0,
@@ -280,7 +281,8 @@ proptest! {
         let cfg = WalkerConfig {
             path: PathSpec::Random(RandomPathConfig { length: 1000.0, ..RandomPathConfig::default() }),
             speed: SpeedProfile::RandomSegments {
-                max,
+                min,
+                max: min + span,
                 min_duration: min_d,
                 max_duration: min_d + extra,
                 stop_probability: stop,
@@ -295,7 +297,7 @@ proptest! {
         };
         let speeds = run(seed);
         prop_assert_eq!(&speeds, &run(seed));
-        prop_assert!(speeds.iter().all(|&v| (0.0..=max).contains(&v)));
+        prop_assert!(speeds.iter().all(|&v| v == 0.0 || (min..=min + span).contains(&v)));
         // Lengths of the runs of equal speed (a run may merge two segments only if they
         // drew the same speed, which for nonzero speeds has probability zero).
         let mut runs = Vec::new();
@@ -318,6 +320,7 @@ proptest! {
 fn random_segments_stop_and_reject_bad_settings() {
     let seg = |min_duration, max_duration, stop_probability| WalkerConfig {
         speed: SpeedProfile::RandomSegments {
+            min: 0.0,
             max: 0.5,
             min_duration,
             max_duration,
@@ -350,6 +353,7 @@ fn random_segments_stop_and_reject_bad_settings() {
 fn an_unvalidated_zero_duration_segment_profile_does_not_hang() {
     use rand::SeedableRng;
     let p = SpeedProfile::RandomSegments {
+        min: 0.0,
         max: 0.5,
         min_duration: 0.0,
         max_duration: 0.0,
@@ -360,4 +364,101 @@ fn an_unvalidated_zero_duration_segment_profile_does_not_hang() {
     let mut state = SpeedState::default();
     let first = p.speed(0.0, &mut state, &mut rng);
     assert_eq!(p.speed(1.0, &mut state, &mut rng), first);
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 32, ..ProptestConfig::default() })]
+
+    /// Hairpin paths turn round: the walking direction reverses (the heading at some point is
+    /// more than 150 degrees from the first leg's), the path stays within its reach of the
+    /// start, and the same seed gives the same path.
+    #[test]
+    fn hairpin_paths_turn_round_within_their_reach(
+        heading in -3.2f64..3.2,
+        lo in 2.0f64..10.0,
+        extra in 0.0f64..6.0,
+        legs in 2usize..5,
+        width in 0.5f64..3.0,
+        seed in any::<u64>(),
+    ) {
+        let cfg = HairpinPathConfig {
+            heading,
+            leg_length: [lo, lo + extra],
+            legs,
+            turn_width: width,
+            ..HairpinPathConfig::default()
+        };
+        let wc = WalkerConfig {
+            path: PathSpec::Hairpin(cfg),
+            speed: SpeedProfile::Constant { speed: 1.2 },
+            ..WalkerConfig::default()
+        };
+        let run = |seed: u64| {
+            let mut w = Walker::new(wc.clone()).unwrap();
+            w.reset(seed).unwrap();
+            let mut out = Vec::new();
+            while !w.finished() && out.len() < 20_000 {
+                w.step(0.05).unwrap();
+                out.push((w.state().position.truncate(), w.state().heading));
+            }
+            out
+        };
+        let a = run(seed);
+        prop_assert!(a == run(seed));
+        let h0 = a[0].1;
+        let reversed = a.iter().any(|&(_, h)| {
+            let d = (h - h0 + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+            d.abs() > 150f64.to_radians()
+        });
+        prop_assert!(reversed);
+        for &(p, _) in &a {
+            prop_assert!(p.length() <= cfg.reach() + 1e-6, "{} from the start, reach {}", p.length(), cfg.reach());
+        }
+    }
+}
+
+#[test]
+fn bad_hairpin_and_speed_settings_are_errors() {
+    for bad in [
+        HairpinPathConfig {
+            legs: 1,
+            ..HairpinPathConfig::default()
+        },
+        HairpinPathConfig {
+            leg_length: [f64::NAN, 3.0],
+            ..HairpinPathConfig::default()
+        },
+        HairpinPathConfig {
+            leg_length: [5.0, 3.0],
+            ..HairpinPathConfig::default()
+        },
+        HairpinPathConfig {
+            turn_width: 0.0,
+            ..HairpinPathConfig::default()
+        },
+        HairpinPathConfig {
+            heading_spread: f64::INFINITY,
+            ..HairpinPathConfig::default()
+        },
+    ] {
+        let wc = WalkerConfig {
+            path: PathSpec::Hairpin(bad),
+            ..WalkerConfig::default()
+        };
+        assert!(wc.validate().is_err(), "{bad:?}");
+    }
+    let seg = |min: f64, max: f64| WalkerConfig {
+        speed: SpeedProfile::RandomSegments {
+            min,
+            max,
+            min_duration: 1.0,
+            max_duration: 2.0,
+            stop_probability: 0.1,
+        },
+        ..WalkerConfig::default()
+    };
+    assert!(seg(0.8, 1.6).validate().is_ok());
+    assert!(seg(1.6, 0.8).validate().is_err());
+    assert!(seg(f64::NAN, 1.0).validate().is_err());
+    assert!(seg(-0.1, 1.0).validate().is_err());
 }

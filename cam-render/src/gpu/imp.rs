@@ -469,6 +469,14 @@ impl WgpuRenderer {
                     frame.depth[q] = f32::from_bits(dw);
                 }
                 frame.update_target_stats();
+                let (scene, pose) = &views[k];
+                // Unoccluded size: every primitive is drawn in one pass, so a target-only
+                // ray cast on the CPU (only when something else could occlude the target).
+                frame.unoccluded_pixels = if scene.primitives.iter().all(|p| p.target) {
+                    frame.target_pixels
+                } else {
+                    crate::cpu::unoccluded_target_pixels(&self.model, scene, pose)
+                };
             }
         }
         b.readback.unmap();
@@ -483,5 +491,10 @@ impl Camera for WgpuRenderer {
 
     fn render(&mut self, scene: &Scene, pose: &CameraPose, frame: &mut Frame) -> Result<()> {
         self.render_batch(&[(scene, *pose)], std::slice::from_mut(frame))
+    }
+
+    fn set_ground(&mut self, ground: GroundTexture) -> Result<()> {
+        WgpuRenderer::set_ground(self, ground);
+        Ok(())
     }
 }
