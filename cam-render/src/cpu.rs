@@ -347,6 +347,7 @@ fn count_mask(buf: &Frame, rect: Option<Rect>) -> u32 {
 /// The number of pixels of a `model` frame from `pose` that show `scene`'s target when every
 /// other primitive is removed (a target-only ray cast: a fallback for backends that draw
 /// everything in one pass).
+#[cfg_attr(not(any(feature = "wgpu", test)), allow(dead_code))]
 pub(crate) fn unoccluded_target_pixels(
     model: &CameraModel,
     scene: &Scene,
@@ -439,7 +440,7 @@ mod tests {
         let mut cam = CpuRenderer::new(CameraConfig::default(), GroundTexture::default()).unwrap();
         let mut scene = Scene::default();
         scene.add_post(1.5, 0.05, 2.0, [200, 200, 200]);
-        scene.set_target([crate::scene::Primitive {
+        scene.set_target([Primitive {
             shape: crate::scene::Shape::Capsule {
                 a: Vec3::new(3.0, 0.0, 0.3),
                 b: Vec3::new(3.0, 0.0, 1.5),

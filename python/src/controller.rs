@@ -134,7 +134,7 @@ impl Controller {
                 phi: Self::f64_of(info, "phi")?,
                 target_pixels: Self::u32_of(info, "target_pixels")?,
                 altitude,
-                end: None,
+                ..StepInfo::default()
             })
         } else {
             None

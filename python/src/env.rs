@@ -7,7 +7,7 @@ use numpy::{PyArray1, PyArray2, PyArray3, PyArray4, PyArrayMethods, PyReadonlyAr
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use tracking_env::env::DEPTH_LABEL;
-use tracking_env::{ActionMode, Observation, Oracle, OracleGains, Scenario, StepInfo, TrackingEnv};
+use tracking_env::{ActionMode, Observation, Oracle, Scenario, StepInfo, TrackingEnv};
 
 use crate::{TrackingError, info, load_scenario, to_py};
 
@@ -105,7 +105,7 @@ impl Env {
         Ok(Self {
             inner: Mutex::new(Inner {
                 env,
-                oracle: Oracle::new(&sc, OracleGains::default()),
+                oracle: Oracle::for_scenario(&sc),
                 reset: false,
             }),
             scenario: sc,

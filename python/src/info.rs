@@ -20,12 +20,15 @@ pub(crate) fn end_name(e: Option<EndReason>) -> Option<&'static str> {
         EndReason::TargetFinished => "target_finished",
         EndReason::Crash => "crash",
         EndReason::StepLimit => "step_limit",
+        EndReason::Lost => "lost",
+        EndReason::Collision => "collision",
     })
 }
 
 /// The scalar entries of one environment's info: step, rho, phi, the errors against the
-/// reward's set point (`distance_error = rho - rho_d`, `yaw_error = phi`), target pixels,
-/// altitude, end reason.
+/// reward's set point (`distance_error = rho - rho_d`, `yaw_error = phi`), target pixels
+/// (visible and unoccluded), altitude, the suite's per-step metrics (`tracked`,
+/// `lost_steps`, `distractor_centred`, `nearest_person`, `collision`), end reason.
 pub(crate) fn scalars<'py>(
     py: Python<'py>,
     i: &StepInfo,
@@ -38,7 +41,13 @@ pub(crate) fn scalars<'py>(
     d.set_item("distance_error", i.rho - rho_d)?;
     d.set_item("yaw_error", i.phi)?;
     d.set_item("target_pixels", i.target_pixels)?;
+    d.set_item("unoccluded_pixels", i.unoccluded_pixels)?;
     d.set_item("altitude", i.altitude)?;
+    d.set_item("tracked", i.tracked)?;
+    d.set_item("lost_steps", i.lost_steps)?;
+    d.set_item("distractor_centred", i.distractor_centred)?;
+    d.set_item("nearest_person", i.nearest_person)?;
+    d.set_item("collision", i.collision)?;
     d.set_item("end_reason", end_name(i.end))?;
     Ok(d)
 }
@@ -70,7 +79,23 @@ pub(crate) fn batched<'py>(
         "target_pixels",
         PyArray1::from_iter(py, infos.iter().map(|i| i.target_pixels as i64)).into_any(),
     )?;
+    put(
+        "unoccluded_pixels",
+        PyArray1::from_iter(py, infos.iter().map(|i| i.unoccluded_pixels as i64)).into_any(),
+    )?;
     put("altitude", f(&|i| i.altitude).into_any())?;
+    let b = |g: &dyn Fn(&StepInfo) -> bool| PyArray1::from_iter(py, infos.iter().map(g));
+    put("tracked", b(&|i| i.tracked).into_any())?;
+    put(
+        "lost_steps",
+        PyArray1::from_iter(py, infos.iter().map(|i| i.lost_steps as i64)).into_any(),
+    )?;
+    put(
+        "distractor_centred",
+        b(&|i| i.distractor_centred).into_any(),
+    )?;
+    put("nearest_person", f(&|i| i.nearest_person).into_any())?;
+    put("collision", b(&|i| i.collision).into_any())?;
     let reasons: Vec<Option<&str>> = infos.iter().map(|i| end_name(i.end)).collect();
     let np = py.import("numpy")?;
     let obj = np

@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 
 use tracking_env::episode::{EpisodeMetrics, run_episode};
 use tracking_env::error::{Error, Result};
-use tracking_env::{HighLevel, Hover, Oracle, OracleGains, Scenario, TrackingEnv};
+use tracking_env::{HighLevel, Hover, Oracle, Scenario, TrackingEnv};
 
 use crate::learned::{LearnedController, shipped_model, shipped_models};
 use crate::mil::{MilImage, MilParams};
@@ -68,7 +68,7 @@ pub const CONTROLLERS: &[ControllerEntry] = &[
     ControllerEntry {
         name: "oracle",
         about: "a PID on the true distance and bearing (privileged: the simulator's state)",
-        make: |sc| Box::new(Oracle::new(sc, OracleGains::default())),
+        make: |sc| Box::new(Oracle::for_scenario(sc)),
     },
     ControllerEntry {
         name: "hover",
@@ -198,7 +198,7 @@ impl ControllerSpec {
             Self::ThreeStage(n) => Ok(Box::new(ThreeStageController::new(
                 Self::tracker(n)?,
                 scenario,
-                ThreeStageGains::default(),
+                ThreeStageGains::for_scenario(scenario),
             ))),
             Self::Model { path, .. } => Ok(Box::new(Self::load(path)?)),
         }

@@ -158,7 +158,7 @@ pub fn synthetic(cfg: &SyntheticConfig, seed: u64) -> Sequence {
 pub fn person(scenario: &tracking_env::Scenario, seed: u64, max_frames: usize) -> Result<Sequence> {
     let mut env = tracking_env::TrackingEnv::new(scenario.clone())?;
     env.reset(seed)?;
-    let mut oracle = tracking_env::Oracle::new(scenario, tracking_env::OracleGains::default());
+    let mut oracle = tracking_env::Oracle::for_scenario(scenario);
     let f = env.frame();
     let mut seq = Sequence {
         width: f.width as usize,

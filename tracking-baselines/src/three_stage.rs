@@ -18,6 +18,10 @@ pub struct ThreeStageGains {
     pub kp_rho: f64,
     /// Forward speed per metre per second of its rate.
     pub kd_rho: f64,
+    /// Forward speed per metre-second of accumulated error, 1/s^2 (0: none, as in the
+    /// paper's scenarios).
+    #[serde(default)]
+    pub ki_rho: f64,
     /// Yaw rate per radian of estimated bearing, 1/s.
     pub kp_phi: f64,
     /// Weight of the box-height term: `rho_0 (h_0 / h - 1)` metres of distance error.
@@ -32,6 +36,7 @@ impl Default for ThreeStageGains {
         Self {
             kp_rho: 1.2,
             kd_rho: 0.6,
+            ki_rho: 0.0,
             kp_phi: 1.5,
             size_weight: 1.0,
             row_weight: 1.0,
@@ -78,6 +83,7 @@ pub struct ThreeStageController<T: Tracker> {
     rho_0: f64,
     init: Option<(Rect, f64)>,
     prev_err: Option<f64>,
+    integral: f64,
     lost: bool,
     c_fb: f64,
     c_yaw: f64,
@@ -96,6 +102,21 @@ impl<T: Tracker> std::fmt::Debug for ThreeStageController<T> {
     }
 }
 
+impl ThreeStageGains {
+    /// The scenario's oracle gains on the estimated errors (the paper's scenarios: the
+    /// defaults), with the default cue weights.
+    pub fn for_scenario(scenario: &tracking_env::Scenario) -> Self {
+        let o = scenario.oracle;
+        Self {
+            kp_rho: o.kp_rho,
+            kd_rho: o.kd_rho,
+            ki_rho: o.ki_rho,
+            kp_phi: o.kp_phi,
+            ..Self::default()
+        }
+    }
+}
+
 impl<T: Tracker> ThreeStageController<T> {
     /// A controller for a scenario's limits.
     pub fn new(tracker: T, scenario: &tracking_env::Scenario, gains: ThreeStageGains) -> Self {
@@ -106,6 +127,7 @@ impl<T: Tracker> ThreeStageController<T> {
             rho_0: scenario.start_distance,
             init: None,
             prev_err: None,
+            integral: 0.0,
             lost: true,
             c_fb: scenario.c_fb,
             c_yaw: scenario.c_yaw,
@@ -162,6 +184,7 @@ impl<T: Tracker> HighLevel for ThreeStageController<T> {
     fn reset(&mut self, input: &ControlInput<'_>) {
         let s = &input.sensors;
         self.prev_err = None;
+        self.integral = 0.0;
         self.boxes.clear();
         self.init = None;
         self.lost = true;
@@ -221,7 +244,12 @@ impl<T: Tracker> HighLevel for ThreeStageController<T> {
         let phi = Self::ground_point(s, u, v, alt)
             .map(|(x, y)| y.atan2(x))
             .unwrap_or_else(|| ((0.5 * cam.config.width as f64 - u) / cam.focal as f64).atan());
-        let v_fb = g.kp_rho * err + g.kd_rho * rate;
+        let mut v_fb = g.kp_rho * err + g.kd_rho * rate;
+        if g.ki_rho > 0.0 {
+            let lim = self.c_fb / g.ki_rho;
+            self.integral = (self.integral + err * self.dt).clamp(-lim, lim);
+            v_fb += g.ki_rho * self.integral;
+        }
         let v_yaw = g.kp_phi * phi;
         Ok(vec![
             (v_fb / self.c_fb).clamp(-1.0, 1.0) as f32,

@@ -67,6 +67,13 @@ pub struct EvalSummary {
     pub mean_return: f64,
     /// Episodes by how they ended: out of view, distance, finished, crash, step limit.
     pub ends: [usize; 5],
+    /// Episodes that ended lost (the scenario's `lost_patience_steps` ran out; 0 in rows
+    /// written before the column existed, which had no such end).
+    #[serde(default)]
+    pub lost: usize,
+    /// Episodes that ended in a collision (`end_on_collision`; 0 in older rows likewise).
+    #[serde(default)]
+    pub collided: usize,
 }
 
 impl EvalSummary {
@@ -82,6 +89,7 @@ impl EvalSummary {
             .sum::<f64>()
             / (nf - 1.0).max(1.0);
         let mut ends = [0; 5];
+        let (mut lost, mut collided) = (0, 0);
         for e in eps {
             let k = match e.end {
                 Some(EndReason::OutOfView) => 0,
@@ -89,9 +97,18 @@ impl EvalSummary {
                 Some(EndReason::TargetFinished) => 2,
                 Some(EndReason::Crash) => 3,
                 Some(EndReason::StepLimit) | None => 4,
+                Some(EndReason::Lost) => {
+                    lost += 1;
+                    continue;
+                }
+                Some(EndReason::Collision) => {
+                    collided += 1;
+                    continue;
+                }
             };
             ends[k] += 1;
         }
+
         Self {
             episodes: n,
             completion: done / nf,
@@ -100,6 +117,8 @@ impl EvalSummary {
             steps_ci95: 1.96 * (var / nf).sqrt(),
             mean_return: eps.iter().map(|e| e.episode_return).sum::<f64>() / nf,
             ends,
+            lost,
+            collided,
         }
     }
 
@@ -155,14 +174,14 @@ pub struct EvalRow {
 }
 
 /// The CSV header of [`EvalRow`]s.
-pub const CSV_HEADER: &str = "checkpoint,iteration,global_step,wall_s,scenario,split,first_seed,episodes,completion,completion_lo,completion_hi,mean_steps,steps_ci95,mean_return,out_of_view,distance,finished,crash,step_limit";
+pub const CSV_HEADER: &str = "checkpoint,iteration,global_step,wall_s,scenario,split,first_seed,episodes,completion,completion_lo,completion_hi,mean_steps,steps_ci95,mean_return,out_of_view,distance,finished,crash,step_limit,lost,collision";
 
 impl EvalRow {
     /// The CSV line.
     pub fn csv(&self) -> String {
         let s = &self.summary;
         format!(
-            "{},{},{},{:.1},{},{},{},{},{:.4},{:.4},{:.4},{:.2},{:.2},{:.3},{},{},{},{},{}",
+            "{},{},{},{:.1},{},{},{},{},{:.4},{:.4},{:.4},{:.2},{:.2},{:.3},{},{},{},{},{},{},{}",
             self.checkpoint,
             self.iteration,
             self.global_step,
@@ -181,14 +200,17 @@ impl EvalRow {
             s.ends[1],
             s.ends[2],
             s.ends[3],
-            s.ends[4]
+            s.ends[4],
+            s.lost,
+            s.collided
         )
     }
 
-    /// Parses a line written by [`EvalRow::csv`].
+    /// Parses a line written by [`EvalRow::csv`] (or by its older form, without the `lost`
+    /// and `collision` columns).
     pub fn parse(line: &str) -> Option<Self> {
         let f: Vec<&str> = line.split(',').collect();
-        if f.len() != 19 {
+        if f.len() != 19 && f.len() != 21 {
             return None;
         }
         let split = match f[5] {
@@ -213,6 +235,8 @@ impl EvalRow {
                 steps_ci95: f[12].parse().ok()?,
                 mean_return: f[13].parse().ok()?,
                 ends: [u(14)?, u(15)?, u(16)?, u(17)?, u(18)?],
+                lost: if f.len() == 21 { u(19)? } else { 0 },
+                collided: if f.len() == 21 { u(20)? } else { 0 },
             },
         })
     }
@@ -426,6 +450,8 @@ mod tests {
                 steps_ci95: 30.5,
                 mean_return: 400.125,
                 ends: [10, 15, 25, 0, 0],
+                lost: 0,
+                collided: 0,
             },
         };
         assert_eq!(EvalRow::parse(&row.csv()), Some(row));

@@ -8,6 +8,7 @@
 //! - [`compare`]: Fig. 8, every controller under the four randomness conditions;
 //! - [`visualise`]: Figs. 9-13 from one episode;
 //! - [`ablate`]: Fig. 5's ablations at a fixed budget;
+//! - [`suite`]: the realistic benchmark suite, scored by SR, TR and CR;
 //! - [`rollout`]: recordings of episodes as pictures.
 //!
 //! The environment is [`tracking_env`]'s, the controllers [`tracking_baselines`]'.
@@ -17,6 +18,7 @@ pub mod compare;
 pub mod curve;
 pub mod eval;
 pub mod rollout;
+pub mod suite;
 pub mod train;
 pub mod visualise;
 

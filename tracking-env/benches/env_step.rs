@@ -7,7 +7,7 @@ use std::hint::black_box;
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use ppo_aux::VecEnv;
 use tracking_env::vec_env::oracle_actions;
-use tracking_env::{Oracle, OracleGains, Parts, Scenario, TrackingEnv, TrackingVecEnv};
+use tracking_env::{Oracle, Parts, Scenario, TrackingEnv, TrackingVecEnv};
 
 fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("env");
@@ -24,7 +24,7 @@ fn bench(c: &mut Criterion) {
         ),
     ];
     for (name, mut env) in envs {
-        let mut oracle = Oracle::new(&sc, OracleGains::default());
+        let mut oracle = Oracle::for_scenario(&sc);
         let mut seed = 0;
         env.reset(seed).unwrap();
         let mut labels = vec![0.0f32; 144];
@@ -48,10 +48,7 @@ fn bench(c: &mut Criterion) {
     for threads in [1, 2] {
         let mut venv = TrackingVecEnv::new(&sc, 2, threads).unwrap();
         venv.reset(0).unwrap();
-        let mut oracles = [
-            Oracle::new(&sc, OracleGains::default()),
-            Oracle::new(&sc, OracleGains::default()),
-        ];
+        let mut oracles = [Oracle::for_scenario(&sc), Oracle::for_scenario(&sc)];
         let mut actions = [0.0f32; 4];
         g.bench_function(format!("{threads}_threads"), |b| {
             b.iter(|| {

@@ -6,7 +6,7 @@
 //! (scenario, seed, steps). Each line: `step reward terminated truncated rgb_digest
 //! mask_digest`; the reset is step 0.
 
-use tracking_env::{Oracle, OracleGains, Scenario, TrackingEnv};
+use tracking_env::{Oracle, Scenario, TrackingEnv};
 
 /// FNV-1a, 64 bits.
 fn fnv1a(bytes: &[u8]) -> u64 {
@@ -22,7 +22,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let steps: u32 = args.get(2).map_or(Ok(100), |s| s.parse())?;
     let sc = Scenario::load(scenario, None)?;
     let mut env = TrackingEnv::new(sc.clone())?;
-    let mut oracle = Oracle::new(&sc, OracleGains::default());
+    let mut oracle = Oracle::for_scenario(&sc);
     let (h, w) = (sc.camera.height as usize, sc.camera.width as usize);
     let mut rgb = vec![0u8; 3 * h * w * 3];
     let mut mask = vec![0u8; 3 * h * w];

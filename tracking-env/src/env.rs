@@ -1,17 +1,21 @@
 //! [`TrackingEnv`]: the paper's V-REP task made fast and reproducible (Sec. 3.2, 3.4, 4.1.1).
 
 use cam_render::glam::{Quat, Vec3};
-use cam_render::{Camera, CameraModel, CameraPose, Frame, Scene};
+use cam_render::{Camera, CameraModel, CameraPose, Frame, Light, Scene, Sky};
 use quad_dynamics::math::{Real, UnitQuat, Vec3 as DVec3N, yaw_of};
 use quad_dynamics::sensors::RangeScene;
 use quad_dynamics::{Dynamics, MotorCommand, State};
 use quad_pid::{Controller, SensorEstimator, Setpoint};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 use target_walker::TargetMotion;
+use target_walker::glam::DVec2;
 
 use crate::error::{Error, Result};
 use crate::labels::log_motion_in_depth;
 use crate::parts::{Parts, body_primitives};
+use crate::people::Crowd;
 use crate::props::Prop;
 use crate::reward::{polar, reward};
 use crate::scenario::{ActionMode, Scenario};
@@ -33,6 +37,12 @@ pub enum EndReason {
     Crash,
     /// The step limit (truncation).
     StepLimit,
+    /// The target was lost (out of view or out of the band) for more than the scenario's
+    /// `lost_patience_steps` consecutive steps.
+    Lost,
+    /// The quadrotor came within `collision_radius` of a person or into a prop (with
+    /// `end_on_collision`).
+    Collision,
 }
 
 /// Per-step information.
@@ -44,10 +54,25 @@ pub struct StepInfo {
     pub rho: f64,
     /// Bearing of the target, rad, positive to the left (Eq. 11).
     pub phi: f64,
-    /// Target pixels in the newest frame.
+    /// Target pixels in the newest frame (its visible pixels).
     pub target_pixels: u32,
+    /// The pixels the target would cover with nothing in front of it (its projected size;
+    /// `target_pixels < unoccluded_pixels` means it is partly occluded).
+    pub unoccluded_pixels: u32,
     /// Altitude, m.
     pub altitude: f64,
+    /// The target is tracked: visible, its centre in the image, the distance in the band.
+    pub tracked: bool,
+    /// Consecutive steps the target has not been tracked (0 when it is).
+    pub lost_steps: u32,
+    /// A distractor's centre projects nearer the image centre than the target's (a step
+    /// spent following another person when the controller centres what it follows).
+    pub distractor_centred: bool,
+    /// Horizontal distance from the quadrotor to the nearest person (the target included), m.
+    pub nearest_person: f64,
+    /// The quadrotor collides: within `collision_radius` of a person, inside a prop, or
+    /// crashed.
+    pub collision: bool,
     /// Why the episode ended, if it did.
     pub end: Option<EndReason>,
 }
@@ -120,10 +145,21 @@ pub struct TrackingEnv {
     walker: Box<dyn TargetMotion + Send>,
     camera: Box<dyn Camera + Send>,
     scene: Scene,
+    /// Number of the scene's static primitives (the props), before the people.
+    n_static: usize,
+    /// The props drawn for this episode (`random_props`).
+    drawn_props: Vec<Prop>,
+    /// The distractors, if the scenario has any.
+    crowd: Option<Crowd>,
+    /// Camera effects of the episode: exposure gain, scratch buffer, noise seed.
+    gain: f32,
+    effect_buf: Vec<u8>,
+    seed: u64,
     /// Ring of the last three frames; `newest` indexes O_t.
     frames: [Frame; 3],
     newest: usize,
     step: u32,
+    lost_steps: u32,
     done: bool,
     last_info: StepInfo,
 }
@@ -178,15 +214,18 @@ impl TrackingEnv {
         let mut scene = Scene::default();
         add_props(&mut scene, &scenario.props);
         let frame = camera.new_frame();
-        let info = StepInfo {
-            step: 0,
-            rho: 0.0,
-            phi: 0.0,
-            target_pixels: 0,
-            altitude: 0.0,
-            end: None,
+        let crowd = match &scenario.distractors {
+            Some(d) => Some(Crowd::new(d.clone(), &scenario.effective_walker())?),
+            None => None,
         };
         Ok(Self {
+            n_static: scene.primitives.len(),
+            drawn_props: Vec::new(),
+            crowd,
+            gain: 1.0,
+            effect_buf: Vec::new(),
+            seed: 0,
+            lost_steps: 0,
             quad,
             ctrl,
             estimator,
@@ -198,7 +237,7 @@ impl TrackingEnv {
             newest: 0,
             step: 0,
             done: true,
-            last_info: info,
+            last_info: StepInfo::default(),
             scenario,
         })
     }
@@ -288,6 +327,35 @@ impl TrackingEnv {
             self.scene.primitives.clear();
             add_props(&mut self.scene, &self.scenario.props);
             add_props(&mut self.scene, &drawn);
+            self.n_static = self.scene.primitives.len();
+            self.drawn_props = drawn;
+        }
+        self.seed = seed;
+        // The draws the paper's scenes do not make come from their own generator, so that
+        // a scenario without them sees the same episodes as before they existed.
+        let extras = self.scenario.lighting.is_some()
+            || self.scenario.effects.any()
+            || self.scenario.start_bearing_max_deg > 0.0;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x0119_4e7c_a3e7_a5b1);
+        if let Some(l) = &self.scenario.lighting {
+            let e = l.sample(&mut rng);
+            self.scene.light = e.light;
+            self.scene.sky = e.sky;
+            if let Some(g) = e.ground {
+                self.camera.set_ground(g)?;
+            }
+        } else {
+            self.scene.light = Light::default();
+            self.scene.sky = Sky::default();
+        }
+        self.gain = self.scenario.effects.gain(rng.random());
+        let bearing = if extras {
+            self.scenario.start_bearing_max_deg.to_radians() * (2.0 * rng.random::<f64>() - 1.0)
+        } else {
+            0.0
+        };
+        if let Some(c) = &mut self.crowd {
+            c.reset(seed, &self.scenario.effective_walker(), self.walker.state())?;
         }
         self.estimator = SensorEstimator::new(self.scenario.sensors, seed ^ 0x5eed)?;
         let t = self.walker.state();
@@ -297,10 +365,11 @@ impl TrackingEnv {
             p.y - self.scenario.start_distance * h.sin(),
             self.scenario.altitude,
         );
-        let hover = State::hover_with_yaw(self.quad.params(), start, h);
+        let hover = State::hover_with_yaw(self.quad.params(), start, h + bearing);
         self.quad.reset(hover)?;
         self.ctrl.reset();
         self.step = 0;
+        self.lost_steps = 0;
         self.done = false;
         self.render_into(self.newest)?;
         // Repeat the first frame so the observation holds three.
@@ -311,12 +380,22 @@ impl TrackingEnv {
             }
         }
         let (rho, phi) = self.target_polar();
+        let [lo, hi] = self.scenario.distance_band;
+        let tracked =
+            first.target_pixels > 0 && self.target_centre_in_view() && (lo..=hi).contains(&rho);
+        let (nearest_person, collision) = self.proximity();
         self.last_info = StepInfo {
             step: 0,
             rho,
             phi,
             target_pixels: first.target_pixels,
+            unoccluded_pixels: first.unoccluded_pixels,
             altitude: start.z,
+            tracked,
+            lost_steps: 0,
+            distractor_centred: self.distractor_centred(),
+            nearest_person,
+            collision,
             end: None,
         };
         Ok((self.observation(), self.last_info))
@@ -343,12 +422,73 @@ impl TrackingEnv {
     }
 
     fn render_into(&mut self, slot: usize) -> Result<()> {
+        // The props, then the distractors (not the target), then the target.
+        self.scene.primitives.truncate(self.n_static);
+        if let Some(c) = &self.crowd {
+            for parts in c.parts() {
+                self.scene.primitives.extend(
+                    body_primitives(parts).map(|p| cam_render::Primitive { target: false, ..p }),
+                );
+            }
+        }
         self.scene
-            .set_target(body_primitives(&self.walker.state().parts));
+            .primitives
+            .extend(body_primitives(&self.walker.state().parts));
         let pose = self.camera_pose();
-        self.camera
-            .render(&self.scene, &pose, &mut self.frames[slot])?;
+        let frame = &mut self.frames[slot];
+        self.camera.render(&self.scene, &pose, frame)?;
+        let fx = &self.scenario.effects;
+        if fx.any() {
+            let w = self.quad.state().body_rates;
+            let focal = self.camera.model().focal;
+            let blur = fx.blur(w.z as f32, -w.y as f32, focal);
+            let noise_seed = self.seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ u64::from(self.step);
+            fx.apply(frame, self.gain, blur, noise_seed, &mut self.effect_buf);
+        }
         Ok(())
+    }
+
+    /// The horizontal distance to the nearest person and whether the vehicle collides.
+    fn proximity(&self) -> (f64, bool) {
+        let q = self.quad.state().position;
+        let qp = DVec2::new(q.x, q.y);
+        let t = self.walker.state().position;
+        let mut nearest = (DVec2::new(t.x, t.y) - qp).length();
+        if let Some(c) = &self.crowd {
+            for p in c.people() {
+                nearest = nearest.min((p.truncate() - qp).length());
+            }
+        }
+        let in_prop = self.prop_hit(qp, q.z);
+        (
+            nearest,
+            nearest < self.scenario.collision_radius || in_prop || self.quad.crashed(),
+        )
+    }
+
+    /// Whether the vehicle (0.25 m arms) is inside one of the scene's props.
+    fn prop_hit(&self, p: DVec2, z: f64) -> bool {
+        self.scenario.props.iter().any(|pr| pr.contains(p, z, 0.25))
+            || self.drawn_props.iter().any(|pr| pr.contains(p, z, 0.25))
+    }
+
+    /// Whether a distractor's centre projects nearer the image centre than the target's.
+    fn distractor_centred(&self) -> bool {
+        let Some(c) = &self.crowd else {
+            return false;
+        };
+        let model = self.camera.model();
+        let pose = self.camera_pose();
+        let (w, h) = (model.config.width as f32, model.config.height as f32);
+        let off_centre = |p: Vec3| -> Option<f32> {
+            let (u, v, _) = model.project(&pose, p)?;
+            ((0.0..w).contains(&u) && (0.0..h).contains(&v))
+                .then(|| (u - 0.5 * w).hypot(v - 0.5 * h))
+        };
+        let target = off_centre(self.walker.centre().as_vec3()).unwrap_or(f32::INFINITY);
+        c.people()
+            .filter_map(|p| off_centre(p.as_vec3()))
+            .any(|d| d < target)
     }
 
     /// Applies a normalised action for one control period: Eq. 21 scaling (or motor
@@ -399,19 +539,34 @@ impl TrackingEnv {
             }
         }
         self.walker.step(dt)?;
+        if let Some(c) = &mut self.crowd {
+            let q = self.quad.state().position;
+            c.step(dt, self.walker.state(), DVec2::new(q.x, q.y))?;
+        }
         self.newest = (self.newest + 1) % 3;
         self.render_into(self.newest)?;
         self.step += 1;
         let (rho, phi) = self.target_polar();
         let r = reward(&self.scenario.reward, rho, phi);
         let frame = &self.frames[self.newest];
+        let (target_pixels, unoccluded_pixels) = (frame.target_pixels, frame.unoccluded_pixels);
         let [lo, hi] = self.scenario.distance_band;
+        let in_view = target_pixels > 0 && self.target_centre_in_view();
+        let in_band = !(rho < lo || rho > hi);
+        let tracked = in_view && in_band;
+        self.lost_steps = if tracked { 0 } else { self.lost_steps + 1 };
+        let (nearest_person, collision) = self.proximity();
+        let patience = self.scenario.lost_patience_steps;
         let end = if crashed || self.quad.crashed() {
             Some(EndReason::Crash)
-        } else if frame.target_pixels == 0 || !self.target_centre_in_view() {
+        } else if collision && self.scenario.end_on_collision {
+            Some(EndReason::Collision)
+        } else if patience.is_none() && !in_view {
             Some(EndReason::OutOfView)
-        } else if rho < lo || rho > hi {
+        } else if patience.is_none() && !in_band {
             Some(EndReason::Distance)
+        } else if patience.is_some_and(|n| self.lost_steps > n) {
+            Some(EndReason::Lost)
         } else if self.walker.finished() {
             Some(EndReason::TargetFinished)
         } else if self.step >= self.scenario.step_limit {
@@ -426,8 +581,14 @@ impl TrackingEnv {
             step: self.step,
             rho,
             phi,
-            target_pixels: frame.target_pixels,
+            target_pixels,
+            unoccluded_pixels,
             altitude: self.quad.state().position.z,
+            tracked,
+            lost_steps: self.lost_steps,
+            distractor_centred: self.distractor_centred(),
+            nearest_person,
+            collision: collision || crashed,
             end,
         };
         Ok(Step {

@@ -30,6 +30,29 @@ pub struct EpisodeMetrics {
     pub mean_abs_phi: f64,
     /// Why it ended.
     pub end: Option<EndReason>,
+    /// Success in the field's sense (EVT-Bench's SR): the episode ran to its end (the
+    /// target finished its path, or the step limit) with the target tracked at the last
+    /// step and no collision on the way.
+    pub sr: bool,
+    /// Steps on which the target was tracked (in view, in the distance band).
+    pub tracked_steps: u32,
+    /// Steps the episode would have lasted had the target been followed to the end: the
+    /// step at which the scenario's walker finishes its path with this seed, or the step
+    /// limit.
+    pub horizon: u32,
+    /// TR: `tracked_steps / horizon` (losing the target early costs the steps not flown).
+    pub tracking_rate: f64,
+    /// The quadrotor collided at some step (see [`StepInfo::collision`]).
+    ///
+    /// [`StepInfo::collision`]: crate::StepInfo::collision
+    pub collision: bool,
+    /// Mean distance rho, m.
+    pub mean_rho: f64,
+    /// Steps on which a distractor was nearer the image centre than the target (identity
+    /// switches: steps spent following another person).
+    pub distractor_steps: u32,
+    /// Mean share of the target hidden by occluders, over the steps it projects into view.
+    pub mean_occlusion: f64,
 }
 
 /// The summary of a set of episodes.
@@ -47,6 +70,12 @@ pub struct Summary {
     pub max_steps: u32,
     /// Mean return.
     pub mean_return: f64,
+    /// Share of episodes that succeeded in the field's sense ([`EpisodeMetrics::sr`]).
+    pub sr: f64,
+    /// Mean tracking rate ([`EpisodeMetrics::tracking_rate`]).
+    pub tr: f64,
+    /// Share of episodes with a collision.
+    pub cr: f64,
 }
 
 impl Summary {
@@ -60,14 +89,23 @@ impl Summary {
             min_steps: eps.iter().map(|e| e.steps).min().unwrap_or(0),
             max_steps: eps.iter().map(|e| e.steps).max().unwrap_or(0),
             mean_return: eps.iter().map(|e| e.episode_return).sum::<f64>() / n,
+            sr: eps.iter().filter(|e| e.sr).count() as f64 / n,
+            tr: eps.iter().map(|e| e.tracking_rate).sum::<f64>() / n,
+            cr: eps.iter().filter(|e| e.collision).count() as f64 / n,
         }
     }
 
     /// The line the CLI prints last.
     pub fn line(&self) -> String {
         format!(
-            "episodes={} success_rate={:.3} mean_steps={:.1} mean_return={:.2}",
-            self.episodes, self.success_rate, self.mean_steps, self.mean_return
+            "episodes={} success_rate={:.3} mean_steps={:.1} mean_return={:.2} sr={:.3} tr={:.3} cr={:.3}",
+            self.episodes,
+            self.success_rate,
+            self.mean_steps,
+            self.mean_return,
+            self.sr,
+            self.tr,
+            self.cr
         )
     }
 }
@@ -91,6 +129,28 @@ struct Tally {
     ret: f64,
     rho_err: f64,
     phi_abs: f64,
+    rho: f64,
+    tracked: u32,
+    collision: bool,
+    distractor: u32,
+    occlusion: f64,
+    occlusion_steps: u32,
+    horizon: u32,
+}
+
+/// The step at which the walker of `scenario` finishes its path with `seed`, or the step
+/// limit (the target's motion does not depend on the vehicle's).
+pub fn horizon(scenario: &Scenario, seed: u64) -> Result<u32> {
+    use target_walker::TargetMotion;
+    let mut w = target_walker::Walker::new(scenario.effective_walker())?;
+    w.reset(seed)?;
+    for k in 1..=scenario.step_limit {
+        w.step(scenario.control_period)?;
+        if w.finished() {
+            return Ok(k);
+        }
+    }
+    Ok(scenario.step_limit)
 }
 
 impl Tally {
@@ -106,8 +166,22 @@ impl Tally {
         self.rho_err += (s.info.rho - rho_d).abs();
         self.phi_abs += s.info.phi.abs();
         let info = s.info;
+        self.rho += info.rho;
+        self.tracked += u32::from(info.tracked);
+        self.collision |= info.collision;
+        self.distractor += u32::from(info.distractor_centred);
+        if info.unoccluded_pixels > 0 {
+            self.occlusion +=
+                1.0 - (info.target_pixels as f64 / info.unoccluded_pixels as f64).min(1.0);
+            self.occlusion_steps += 1;
+        }
         (s.terminated || s.truncated).then(|| {
             let n = info.step.max(1) as f64;
+            let ran_out = matches!(
+                info.end,
+                Some(EndReason::TargetFinished | EndReason::StepLimit)
+            );
+            let horizon = self.horizon.max(1);
             EpisodeMetrics {
                 episode,
                 seed,
@@ -117,6 +191,14 @@ impl Tally {
                 mean_abs_rho_err: self.rho_err / n,
                 mean_abs_phi: self.phi_abs / n,
                 end: info.end,
+                sr: ran_out && info.tracked && !self.collision,
+                tracked_steps: self.tracked,
+                horizon,
+                tracking_rate: (self.tracked as f64 / horizon as f64).min(1.0),
+                collision: self.collision,
+                mean_rho: self.rho / n,
+                distractor_steps: self.distractor,
+                mean_occlusion: self.occlusion / self.occlusion_steps.max(1) as f64,
             }
         })
     }
@@ -133,7 +215,10 @@ pub fn run_episode(
     env.reset(seed)?;
     ctrl.reset(&env.control_input(ctrl));
     let rho_d = env.scenario().reward.rho_d;
-    let mut tally = Tally::default();
+    let mut tally = Tally {
+        horizon: horizon(env.scenario(), seed)?,
+        ..Tally::default()
+    };
     let keep = |env: &TrackingEnv, rec: &mut Option<&mut Recording>| {
         if let Some(r) = rec.as_deref_mut() {
             let f = env.frame();
@@ -191,7 +276,11 @@ fn run_block(
     for &s in seeds {
         let mut env = TrackingEnv::new(scenario.clone())?;
         env.reset(s)?;
-        live.push((env, Tally::default(), None::<EpisodeMetrics>));
+        let tally = Tally {
+            horizon: horizon(scenario, s)?,
+            ..Tally::default()
+        };
+        live.push((env, tally, None::<EpisodeMetrics>));
     }
     loop {
         let active: Vec<usize> = (0..live.len()).filter(|&i| live[i].2.is_none()).collect();
@@ -224,28 +313,14 @@ fn out_err(path: &Path, e: impl std::fmt::Display) -> Error {
     }
 }
 
+/// The columns of `episodes.csv`, named as in the book's metrics chapter.
+pub const CSV_HEADER: &str = "episode,seed,steps,success,return,mean_abs_rho_err,mean_abs_phi,end,sr,tracked_steps,horizon,tr,collision,mean_rho,distractor_steps,mean_occlusion";
+
 /// Writes per-episode metrics as CSV and JSON (`episodes.csv`, `episodes.json`) and the
 /// summary as `summary.json` into `dir`.
 pub fn write_metrics(dir: &Path, eps: &[EpisodeMetrics], summary: &Summary) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| out_err(dir, e))?;
-    let mut csv =
-        String::from("episode,seed,steps,success,return,mean_abs_rho_err,mean_abs_phi,end\n");
-    for e in eps {
-        csv.push_str(&format!(
-            "{},{},{},{},{:.4},{:.4},{:.4},{}\n",
-            e.episode,
-            e.seed,
-            e.steps,
-            e.success,
-            e.episode_return,
-            e.mean_abs_rho_err,
-            e.mean_abs_phi,
-            e.end
-                .map_or("none".to_string(), |r| serde_json::to_string(&r)
-                    .unwrap_or_default()
-                    .replace('"', ""))
-        ));
-    }
+    let csv = format!("{CSV_HEADER}\n{}", csv_rows(eps));
     let p = dir.join("episodes.csv");
     std::fs::write(&p, csv).map_err(|e| out_err(&p, e))?;
     let p = dir.join("episodes.json");
@@ -261,4 +336,34 @@ pub fn write_metrics(dir: &Path, eps: &[EpisodeMetrics], summary: &Summary) -> R
     )
     .map_err(|e| out_err(&p, e))?;
     Ok(())
+}
+
+/// The rows of `episodes.csv` (without its header, [`CSV_HEADER`]).
+pub fn csv_rows(eps: &[EpisodeMetrics]) -> String {
+    let mut csv = String::new();
+    for e in eps {
+        csv.push_str(&format!(
+            "{},{},{},{},{:.4},{:.4},{:.4},{},{},{},{},{:.4},{},{:.4},{},{:.4}\n",
+            e.episode,
+            e.seed,
+            e.steps,
+            e.success,
+            e.episode_return,
+            e.mean_abs_rho_err,
+            e.mean_abs_phi,
+            e.end
+                .map_or("none".to_string(), |r| serde_json::to_string(&r)
+                    .unwrap_or_default()
+                    .replace('"', "")),
+            e.sr,
+            e.tracked_steps,
+            e.horizon,
+            e.tracking_rate,
+            e.collision,
+            e.mean_rho,
+            e.distractor_steps,
+            e.mean_occlusion,
+        ));
+    }
+    csv
 }

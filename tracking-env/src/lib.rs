@@ -2,7 +2,8 @@
 //!
 //! # Modules
 //!
-//! - [`scenario`]: scenario files ([`Scenario`]), with the [`props`] of their scenes;
+//! - [`scenario`]: scenario files ([`Scenario`]), with the [`props`] of their scenes, the
+//!   [`people`] besides the target and the per-episode [`lighting`];
 //! - [`env`](mod@env): the [`TrackingEnv`];
 //! - [`parts`]: the four swappable parts it composes ([`Parts`]);
 //! - [`controller`]: the [`HighLevel`] controller trait and what it sees ([`Sensors`]);
@@ -18,8 +19,10 @@ pub mod env;
 pub mod episode;
 pub mod error;
 pub mod labels;
+pub mod lighting;
 pub mod oracle;
 pub mod parts;
+pub mod people;
 pub mod props;
 pub mod reward;
 pub mod scenario;
@@ -30,10 +33,12 @@ pub use controller::{ControlInput, HighLevel, Hover, Sensors};
 pub use env::{EndReason, Observation, Step, StepInfo, TrackingEnv};
 pub use episode::{EpisodeMetrics, Summary, run_episode};
 pub use error::{Error, Result};
-pub use oracle::{Oracle, OracleGains};
+pub use lighting::Lighting;
+pub use oracle::Oracle;
 pub use parts::Parts;
+pub use people::{Crowd, Distractors, Look};
 pub use props::{Prop, RandomProps};
-pub use scenario::{ActionMode, Randomisation, Scenario};
+pub use scenario::{ActionMode, OracleGains, Randomisation, Scenario};
 pub use spaces::BoxSpace;
 pub use vec_env::TrackingVecEnv;
 /// The crates whose types appear in this crate's API (the parts, the network, the trainer).

@@ -1,34 +1,11 @@
 //! The oracle: a high-level PID on the true distance and bearing, showing the task is
 //! feasible within the paper's command limits.
 
-use serde::{Deserialize, Serialize};
-
 use crate::env::StepInfo;
-use crate::scenario::Scenario;
+use crate::scenario::{OracleGains, Scenario};
 
-/// Gains of the oracle (chosen on the training scenario).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct OracleGains {
-    /// Forward speed per metre of distance error, 1/s.
-    pub kp_rho: f64,
-    /// Forward speed per metre per second of distance rate, dimensionless.
-    pub kd_rho: f64,
-    /// Yaw rate per radian of bearing, 1/s.
-    pub kp_phi: f64,
-}
-
-impl Default for OracleGains {
-    fn default() -> Self {
-        Self {
-            kp_rho: 1.2,
-            kd_rho: 0.6,
-            kp_phi: 1.5,
-        }
-    }
-}
-
-/// A PD on the true `rho` and P on the true `phi`, output as the normalised action.
+/// A PID on the true `rho` (the paper's scenarios: PD) and P on the true `phi`, output as
+/// the normalised action.
 #[derive(Debug, Clone)]
 pub struct Oracle {
     /// Gains.
@@ -38,6 +15,7 @@ pub struct Oracle {
     c_yaw: f64,
     dt: f64,
     prev_rho: Option<f64>,
+    integral: f64,
 }
 
 impl Oracle {
@@ -50,12 +28,19 @@ impl Oracle {
             c_yaw: scenario.c_yaw,
             dt: scenario.control_period,
             prev_rho: None,
+            integral: 0.0,
         }
     }
 
-    /// Forgets the derivative history (call at episode start).
+    /// The oracle with the scenario's own gains (`[oracle]` in its file).
+    pub fn for_scenario(scenario: &Scenario) -> Self {
+        Self::new(scenario, scenario.oracle)
+    }
+
+    /// Forgets the derivative and integral history (call at episode start).
     pub fn reset(&mut self) {
         self.prev_rho = None;
+        self.integral = 0.0;
     }
 
     /// The normalised action `[V_fb / C_fb, V_yaw / C_yaw]` for the current state.
@@ -63,7 +48,14 @@ impl Oracle {
         let g = self.gains;
         let rate = self.prev_rho.map_or(0.0, |p| (info.rho - p) / self.dt);
         self.prev_rho = Some(info.rho);
-        let v_fb = g.kp_rho * (info.rho - self.rho_d) + g.kd_rho * rate;
+        let err = info.rho - self.rho_d;
+        let mut v_fb = g.kp_rho * err + g.kd_rho * rate;
+        if g.ki_rho > 0.0 {
+            // Clamped so that the integral alone never asks for more than full speed.
+            let lim = self.c_fb / g.ki_rho;
+            self.integral = (self.integral + err * self.dt).clamp(-lim, lim);
+            v_fb += g.ki_rho * self.integral;
+        }
         let v_yaw = g.kp_phi * info.phi;
         [
             (v_fb / self.c_fb).clamp(-1.0, 1.0) as f32,

@@ -57,6 +57,56 @@ pub struct RandomProps {
     pub max_offset: f64,
 }
 
+impl Prop {
+    /// Checks the prop: a finite position, finite positive sizes.
+    pub fn validate(&self) -> Result<()> {
+        let (at, sizes): (&[f32; 2], Vec<f32>) = match self {
+            Prop::Tree { at, height } | Prop::Post { at, height } => (at, vec![*height]),
+            Prop::Box {
+                at, half_extents, ..
+            } => (at, half_extents.to_vec()),
+        };
+        if !at.iter().all(|v| v.is_finite()) {
+            return Err(Error::Config(format!("`at` must be finite, got {at:?}")));
+        }
+        if !sizes
+            .iter()
+            .all(|v| v.is_finite() && *v > 0.0 && *v <= 100.0)
+        {
+            return Err(Error::Config(format!(
+                "sizes must be finite and in (0, 100] m, got {sizes:?}"
+            )));
+        }
+        Ok(())
+    }
+
+    /// Whether a point at horizontal position `p` and height `z` is inside the prop's
+    /// footprint (grown by `margin`, m) below its top.
+    pub fn contains(&self, p: DVec2, z: f64, margin: f64) -> bool {
+        match *self {
+            Prop::Tree { at, height } => {
+                // The crown: a sphere of radius 0.3 h at 0.75 h (Scene::add_tree).
+                let h = height as f64;
+                let c = DVec2::new(at[0] as f64, at[1] as f64);
+                let d = (p - c).length().hypot(z - 0.75 * h);
+                d < 0.3 * h + margin || ((p - c).length() < 0.06 * h + margin && z < 0.6 * h)
+            }
+            Prop::Post { at, height } => {
+                let c = DVec2::new(at[0] as f64, at[1] as f64);
+                (p - c).length() < 0.05 + margin && z < height as f64 + margin
+            }
+            Prop::Box {
+                at, half_extents, ..
+            } => {
+                let [hx, hy, hz] = half_extents.map(|v| v as f64);
+                (p.x - at[0] as f64).abs() < hx + margin
+                    && (p.y - at[1] as f64).abs() < hy + margin
+                    && z < 2.0 * hz + margin
+            }
+        }
+    }
+}
+
 impl Default for RandomProps {
     fn default() -> Self {
         Self {
@@ -143,8 +193,18 @@ impl RandomProps {
 }
 
 /// The polyline props keep their distance from, and the extra clearance on top.
-fn reference_line(path: &PathSpec) -> (Vec<DVec2>, f64) {
+pub(crate) fn reference_line(path: &PathSpec) -> (Vec<DVec2>, f64) {
     match path {
+        PathSpec::Hairpin(h) => {
+            // Every leg lies along the first one's direction (within its spread), so the
+            // line of the longest leg, widened by the turns and the spread's sweep.
+            let a = DVec2::from(h.start);
+            let len = h.leg_length[1];
+            (
+                vec![a, a + DVec2::from_angle(h.heading) * len],
+                h.reach() - len + len * h.heading_spread.abs().min(1.5).sin(),
+            )
+        }
         PathSpec::Random(r) => {
             let a = DVec2::from(r.start);
             (

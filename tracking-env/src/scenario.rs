@@ -2,12 +2,14 @@
 
 use std::path::Path;
 
-use cam_render::CameraConfig;
+use cam_render::{CameraConfig, Effects};
 use quad_pid::SensorEstimatorConfig;
 use serde::{Deserialize, Serialize};
 use target_walker::{Appearance, Palette, PathSpec, SpeedProfile, WalkerConfig};
 
 use crate::error::{Error, Result};
+use crate::lighting::Lighting;
+use crate::people::Distractors;
 use crate::props::{Prop, RandomProps};
 use crate::reward::RewardConfig;
 
@@ -117,9 +119,64 @@ pub struct Scenario {
     /// (none by default, as in the paper).
     #[serde(default)]
     pub random_props: Option<RandomProps>,
+    /// Other people (none by default, as in the paper).
+    #[serde(default)]
+    pub distractors: Option<Distractors>,
+    /// Per-episode lighting (none by default: the fixed sun, sky and ground of the paper's
+    /// scenes).
+    #[serde(default)]
+    pub lighting: Option<Lighting>,
+    /// Camera effects (exposure, noise, motion blur; all off by default).
+    #[serde(default)]
+    pub effects: Effects,
+    /// `None` (the paper's rule): the episode ends as soon as the target leaves the view or
+    /// the distance band. `Some(n)`: it ends once the target has been lost (out of view or
+    /// out of the band) for more than `n` consecutive steps (Gym-UnrealCV: 50).
+    #[serde(default)]
+    pub lost_patience_steps: Option<u32>,
+    /// A collision: the quadrotor's centre within this horizontal distance of a person
+    /// (the target or a distractor), or inside a prop's footprint at its height, m.
+    #[serde(default = "default_collision_radius")]
+    pub collision_radius: f64,
+    /// Whether a collision ends the episode (EVT-Bench's rule); it is counted either way.
+    #[serde(default)]
+    pub end_on_collision: bool,
+    /// The quadrotor starts facing up to this many degrees away from the target (uniform in
+    /// `+-start_bearing_max_deg`; 0: facing it, as in the paper).
+    #[serde(default)]
+    pub start_bearing_max_deg: f64,
+    /// The oracle's gains for this scenario.
+    #[serde(default)]
+    pub oracle: OracleGains,
     /// Default seed of runs of this scenario.
     #[serde(default)]
     pub seed: u64,
+}
+
+/// Gains of the oracle (the paper's scenarios: chosen on the training scenario).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OracleGains {
+    /// Forward speed per metre of distance error, 1/s.
+    pub kp_rho: f64,
+    /// Forward speed per metre per second of distance rate, dimensionless.
+    pub kd_rho: f64,
+    /// Forward speed per metre-second of accumulated distance error, 1/s^2 (0: none; a
+    /// target faster than the proportional term alone can follow within the band needs it).
+    pub ki_rho: f64,
+    /// Yaw rate per radian of bearing, 1/s.
+    pub kp_phi: f64,
+}
+
+impl Default for OracleGains {
+    fn default() -> Self {
+        Self {
+            kp_rho: 1.2,
+            kd_rho: 0.6,
+            ki_rho: 0.0,
+            kp_phi: 1.5,
+        }
+    }
 }
 
 fn default_name() -> String {
@@ -149,6 +206,9 @@ fn default_start_distance() -> f64 {
 fn default_band() -> [f64; 2] {
     [2.0, 4.0]
 }
+fn default_collision_radius() -> f64 {
+    1.0
+}
 fn default_vehicle() -> String {
     "hummingbird".into()
 }
@@ -162,7 +222,7 @@ impl Default for Scenario {
 
 /// The scenarios shipped inside the crate (name, TOML text): they load by name from any
 /// working directory, after `cargo install` too.
-pub const SHIPPED: [(&str, &str); 5] = [
+pub const SHIPPED: [(&str, &str); 10] = [
     ("train", include_str!("../scenarios/train.toml")),
     ("eval-25m", include_str!("../scenarios/eval-25m.toml")),
     (
@@ -176,6 +236,26 @@ pub const SHIPPED: [(&str, &str); 5] = [
     (
         "train-steady",
         include_str!("../scenarios/train-steady.toml"),
+    ),
+    (
+        "suite-single",
+        include_str!("../scenarios/suite-single.toml"),
+    ),
+    (
+        "suite-hairpin",
+        include_str!("../scenarios/suite-hairpin.toml"),
+    ),
+    (
+        "suite-distractors",
+        include_str!("../scenarios/suite-distractors.toml"),
+    ),
+    (
+        "suite-lookalike",
+        include_str!("../scenarios/suite-lookalike.toml"),
+    ),
+    (
+        "suite-occlusion-light",
+        include_str!("../scenarios/suite-occlusion-light.toml"),
     ),
 ];
 
@@ -290,6 +370,64 @@ impl Scenario {
             .map_err(|e| Error::Config(format!("`walker`: {e}")))?;
         if let Some(r) = &self.random_props {
             r.validate()?;
+        }
+        for (i, p) in self.props.iter().enumerate() {
+            p.validate()
+                .map_err(|e| Error::Config(format!("`props[{i}]`: {e}")))?;
+        }
+        let r = &self.reward;
+        for (k, v) in [
+            ("reward.alpha1", r.alpha1),
+            ("reward.alpha2", r.alpha2),
+            ("reward.beta1", r.beta1),
+            ("reward.beta2", r.beta2),
+            ("reward.rho_d", r.rho_d),
+        ] {
+            if !v.is_finite() || ((k.contains("beta") || k.contains("rho_d")) && v <= 0.0) {
+                return bad(
+                    k,
+                    format!("must be finite (and positive for a scale), got {v}"),
+                );
+            }
+        }
+        quad_pid::SensorEstimator::new(self.sensors, 0)
+            .map_err(|e| Error::Config(format!("`sensors`: {e}")))?;
+        if let Some(d) = &self.distractors {
+            d.validate(self.step_limit as f64 * self.control_period)?;
+        }
+        if let Some(l) = &self.lighting {
+            l.validate()?;
+        }
+        self.effects
+            .validate()
+            .map_err(|e| Error::Config(format!("`effects`: {e}")))?;
+        if !(self.collision_radius.is_finite() && self.collision_radius >= 0.0) {
+            return bad(
+                "collision_radius",
+                format!(
+                    "must be finite and non-negative, got {}",
+                    self.collision_radius
+                ),
+            );
+        }
+        if !(self.start_bearing_max_deg.is_finite()
+            && (0.0..=180.0).contains(&self.start_bearing_max_deg))
+        {
+            return bad(
+                "start_bearing_max_deg",
+                format!("must be in [0, 180], got {}", self.start_bearing_max_deg),
+            );
+        }
+        let g = &self.oracle;
+        for (k, v) in [
+            ("oracle.kp_rho", g.kp_rho),
+            ("oracle.kd_rho", g.kd_rho),
+            ("oracle.ki_rho", g.ki_rho),
+            ("oracle.kp_phi", g.kp_phi),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return bad(k, format!("must be finite and non-negative, got {v}"));
+            }
         }
         Ok(())
     }

@@ -194,7 +194,7 @@ impl TrackingVecEnv {
             masks: vec![0; n * spec.mask_len()],
             mid: vec![0.0; n * spec.depth_label_len()],
             errors: vec![None; n],
-            oracles: vec![crate::Oracle::new(scenario, crate::OracleGains::default()); n],
+            oracles: vec![crate::Oracle::for_scenario(scenario); n],
             slots,
             spec,
         })

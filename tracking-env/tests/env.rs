@@ -84,7 +84,7 @@ fn the_oracle_tracks_the_target_to_the_end() {
     let sc =
         Scenario::from_path(concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/train.toml")).unwrap();
     let mut env = TrackingEnv::new(sc.clone()).unwrap();
-    let mut oracle = Oracle::new(&sc, OracleGains::default());
+    let mut oracle = Oracle::for_scenario(&sc);
     for seed in 0..3 {
         let m = run_episode(&mut env, &mut oracle as &mut dyn HighLevel, 0, seed, None).unwrap();
         assert!(m.success, "seed {seed}: {m:?}");
@@ -310,7 +310,7 @@ fn the_unseen_probe_scenarios_load_and_run() {
     for f in files {
         let mut sc = Scenario::from_path(&f).unwrap();
         sc.step_limit = 30;
-        let mut oracle = Oracle::new(&sc, OracleGains::default());
+        let mut oracle = Oracle::for_scenario(&sc);
         let mut env = TrackingEnv::new(sc).unwrap();
         let m = run_episode(&mut env, &mut oracle, 0, 3, None).unwrap();
         assert_eq!(m.steps, 30, "{}: the oracle holds the person", f.display());

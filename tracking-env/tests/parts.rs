@@ -13,7 +13,7 @@ use quad_pid::{CascadedController, Controller, Setpoint, StateEstimate};
 use target_walker::{TargetMotion, TargetState, Walker};
 use tracking_env::HighLevel;
 use tracking_env::episode::run_episode;
-use tracking_env::{Oracle, OracleGains, Parts, Scenario, TrackingEnv};
+use tracking_env::{Oracle, Parts, Scenario, TrackingEnv};
 
 /// Wraps a part and counts the calls that show it is used.
 struct Counted<T> {
@@ -99,7 +99,7 @@ fn counted<T>(inner: T) -> (Counted<T>, Arc<AtomicUsize>) {
 
 fn oracle_episode(env: &mut TrackingEnv, seed: u64) -> tracking_env::episode::EpisodeMetrics {
     let sc = env.scenario().clone();
-    let mut o = Oracle::new(&sc, OracleGains::default());
+    let mut o = Oracle::for_scenario(&sc);
     run_episode(env, &mut o as &mut dyn HighLevel, 0, seed, None).unwrap()
 }
 

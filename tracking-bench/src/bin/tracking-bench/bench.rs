@@ -6,7 +6,7 @@ use std::time::Instant;
 use anyhow::bail;
 use ppo_aux::VecEnv;
 use tracking_env::vec_env::oracle_actions;
-use tracking_env::{Oracle, OracleGains, Scenario, TrackingVecEnv};
+use tracking_env::{Oracle, Scenario, TrackingVecEnv};
 
 /// The arguments of `tracking-bench bench`.
 #[derive(clap::Args)]
@@ -45,9 +45,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut rates = Vec::new();
     for threads in [1usize, 2] {
         let mut venv = TrackingVecEnv::new(&sc, envs, threads)?;
-        let mut oracles: Vec<Oracle> = (0..envs)
-            .map(|_| Oracle::new(&sc, OracleGains::default()))
-            .collect();
+        let mut oracles: Vec<Oracle> = (0..envs).map(|_| Oracle::for_scenario(&sc)).collect();
         let mut actions = vec![0.0f32; envs * venv.spec().action_dim];
         venv.reset(1)?;
         for _ in 0..10 {

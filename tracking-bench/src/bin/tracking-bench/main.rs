@@ -10,6 +10,7 @@ mod distill;
 mod eval;
 mod make_sequence;
 mod rollout;
+mod suite;
 mod track;
 mod train;
 mod visualise;
@@ -41,6 +42,12 @@ enum Command {
     /// randomness conditions (colours fixed or new every step, crossed with speed fixed
     /// or new every step); writes `compare.md`, `compare.csv` and `compare.png`.
     Compare(compare::Args),
+    /// The realistic suite: every controller (oracle, KCF and MIL with the PID, each
+    /// shipped model, hover) on the suite's splits (walking pace, hairpins, distractors,
+    /// look-alikes, occlusion and light) and `eval-25m`, on fixed test seeds; writes
+    /// `suite.md`, `suite.csv`, `episodes.csv` and `suite.png` and ends with one
+    /// `suite=<split> <controller>_sr=... _tr=... _cr=...` line per split.
+    Suite(suite::Args),
     /// Fig. 5: trains every ablation setting for the same budget, scores each checkpoint on
     /// validation seeds of the 25 m path, and draws the learning curves and the table.
     /// Finished runs (their logs under `--logs`) are skipped, an interrupted one resumes
@@ -104,5 +111,6 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::MakeSequence(a) => make_sequence::run(a),
         Command::BenchIteration(a) => bench_iteration::run(a),
         Command::Bench(a) => bench::run(a),
+        Command::Suite(a) => suite::run(a),
     }
 }
