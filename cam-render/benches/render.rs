@@ -6,6 +6,7 @@ use std::hint::black_box;
 use cam_render::glam::{Quat, Vec3};
 use cam_render::{Camera, CameraConfig, CpuRenderer, GroundTexture, Scene};
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use rand::SeedableRng;
 #[path = "../tests/common/person.rs"]
 mod person;
 use person::person;
@@ -64,6 +65,58 @@ fn bench(c: &mut Criterion) {
     g.bench_function("with_8_props", |b| {
         b.iter(|| {
             cam.render(black_box(&props), black_box(&pose), &mut frame)
+                .unwrap()
+        })
+    });
+    // The realistic suite's scene: four more people (not the target) around the person, a
+    // random sun and ambient level, and a random ground.
+    let mut crowd = scene.clone();
+    let fwd = Vec3::new(yaw.cos(), yaw.sin(), 0.0);
+    let left = Vec3::new(-yaw.sin(), yaw.cos(), 0.0);
+    for (k, (a, l)) in [(-1.0f32, 1.2f32), (1.5, -1.0), (3.0, 1.5), (0.5, -2.0)]
+        .into_iter()
+        .enumerate()
+    {
+        let mut other = Walker::new(WalkerConfig::default()).unwrap();
+        other.reset(k as u64 + 7).unwrap();
+        other.step(0.05).unwrap();
+        let shift = (p + fwd * a + left * l - other.state().position.as_vec3()).with_z(0.0);
+        crowd
+            .primitives
+            .extend(person(&other.state().parts).map(|mut q| {
+                q.target = false;
+                q.shape = match q.shape {
+                    cam_render::Shape::Sphere { center, radius } => cam_render::Shape::Sphere {
+                        center: center + shift,
+                        radius,
+                    },
+                    cam_render::Shape::Capsule { a, b, radius } => cam_render::Shape::Capsule {
+                        a: a + shift,
+                        b: b + shift,
+                        radius,
+                    },
+                    cam_render::Shape::Cuboid {
+                        center,
+                        half_extents,
+                        rotation,
+                    } => cam_render::Shape::Cuboid {
+                        center: center + shift,
+                        half_extents,
+                        rotation,
+                    },
+                };
+                q
+            }));
+    }
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    crowd.light = cam_render::Light::random(&mut rng);
+    let mut cam =
+        CpuRenderer::new(CameraConfig::default(), GroundTexture::random(&mut rng)).unwrap();
+    let pose = cam.model().pose(behind, Quat::from_rotation_z(yaw));
+    let mut frame = cam.new_frame();
+    g.bench_function("with_4_people_random_light", |b| {
+        b.iter(|| {
+            cam.render(black_box(&crowd), black_box(&pose), &mut frame)
                 .unwrap()
         })
     });

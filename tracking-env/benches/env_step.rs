@@ -13,18 +13,32 @@ fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("env");
     g.throughput(Throughput::Elements(1));
     let sc = Scenario::default();
-    // `new` holds the paper's vehicle and PID inline (an enum fast path); `with_parts` the
-    // same parts boxed, as any user's parts are: the two benches measure what the fast
-    // path is worth.
+    // `new` and `with_parts` build the same boxed parts; the realistic suite's look-alike
+    // split with four people, per-episode light and the camera effects beside the paper's
+    // scene (the renderer's cost of the realistic world).
+    let mut suite = Scenario::shipped("suite-lookalike").unwrap().unwrap();
+    if let Some(d) = &mut suite.distractors {
+        d.count = 4;
+    }
+    suite.lighting = Some(tracking_env::Lighting::default());
+    suite.effects = tracking_env::cam_render::Effects {
+        exposure: [0.6, 1.5],
+        noise_std: 4.0,
+        shutter: 0.01,
+    };
     let envs = [
         ("step_with_labels", TrackingEnv::new(sc.clone()).unwrap()),
         (
             "step_with_labels_boxed_parts",
             TrackingEnv::with_parts(sc.clone(), Parts::paper(&sc).unwrap()).unwrap(),
         ),
+        (
+            "step_with_labels_4_people_light_effects",
+            TrackingEnv::new(suite.clone()).unwrap(),
+        ),
     ];
     for (name, mut env) in envs {
-        let mut oracle = Oracle::for_scenario(&sc);
+        let mut oracle = Oracle::for_scenario(env.scenario());
         let mut seed = 0;
         env.reset(seed).unwrap();
         let mut labels = vec![0.0f32; 144];
