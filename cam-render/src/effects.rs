@@ -197,7 +197,8 @@ mod tests {
             let n = f.rgb.len() as f32;
             let mean = f.rgb.iter().map(|&v| v as f32).sum::<f32>() / n;
             let var = f.rgb.iter().map(|&v| (v as f32 - mean).powi(2)).sum::<f32>() / n;
-            prop_assert!((mean - 128.0).abs() < 0.5, "mean {mean}");
+            // Zero mean to within five standard errors.
+            prop_assert!((mean - 128.0).abs() < 5.0 * std / n.sqrt() + 0.05, "mean {mean}");
             prop_assert!((var.sqrt() / std - 1.0).abs() < 0.1, "std {} for {std}", var.sqrt());
         }
     }
