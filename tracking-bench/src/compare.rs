@@ -4,13 +4,13 @@
 
 use std::path::Path;
 
-use plotters::prelude::*;
 use serde::Serialize;
 use target_walker::{Appearance, SpeedProfile};
 
 use tracking_env::Scenario;
 use tracking_env::episode::EpisodeMetrics;
 
+use crate::bars::{Bar, Layout, grouped_bars};
 use crate::error::{Error, Result};
 
 /// One of Fig. 8's four randomness conditions.
@@ -190,101 +190,38 @@ pub fn markdown(rows: &[CompareRow]) -> String {
 /// Fig. 8's layout: per condition a group of bars (one per controller, mean steps) with
 /// min/max whiskers.
 pub fn plot(rows: &[CompareRow], controllers: &[String], path: &Path) -> Result<()> {
-    let text = crate::rollout::register_font();
-    let out_err = |e: &dyn std::fmt::Display| Error::Output {
-        path: path.display().to_string(),
-        message: e.to_string(),
-    };
-    let root = BitMapBackend::new(path, (1100, 550)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| out_err(&e))?;
-    let ymax = rows.iter().map(|r| r.max_steps as f64).fold(1.0, f64::max) * 1.1;
-    let nc = controllers.len().max(1);
-    let groups = Condition::ALL.len();
-    let mut builder = ChartBuilder::on(&root);
-    builder.margin(15);
-    if text {
-        builder
-            .caption(
-                "steps tracked (bars: mean, whiskers: min-max)",
-                ("sans-serif", 20),
-            )
-            .x_label_area_size(40)
-            .y_label_area_size(60);
-    }
-    let mut chart = builder
-        .build_cartesian_2d(0.0..groups as f64, 0.0..ymax)
-        .map_err(|e| out_err(&e))?;
-    if text {
-        chart
-            .configure_mesh()
-            .disable_x_mesh()
-            .x_labels(groups * 2 + 1)
-            .x_label_formatter(&|x| {
-                let k = (x - 0.5).round();
-                if (x - 0.5 - k).abs() < 1e-6 && k >= 0.0 && (k as usize) < groups {
-                    Condition::ALL[k as usize].label()
-                } else {
-                    String::new()
-                }
-            })
-            .y_desc("steps")
-            .label_style(("sans-serif", 13))
-            .draw()
-            .map_err(|e| out_err(&e))?;
-    }
-    let palette = [BLUE, RED, GREEN, MAGENTA, CYAN, BLACK];
-    let width = 0.8 / nc as f64;
-    for (ci, name) in controllers.iter().enumerate() {
-        let colour = palette[ci % palette.len()];
-        for (gi, cond) in Condition::ALL.iter().enumerate() {
-            let Some(r) = rows
+    let groups: Vec<String> = Condition::ALL.iter().map(Condition::label).collect();
+    let series: Vec<(String, Vec<Option<Bar>>)> = controllers
+        .iter()
+        .map(|name| {
+            let bars = Condition::ALL
                 .iter()
-                .find(|r| &r.controller == name && r.condition == *cond)
-            else {
-                continue;
-            };
-            let x0 = gi as f64 + 0.1 + ci as f64 * width;
-            let x1 = x0 + width * 0.9;
-            let xm = 0.5 * (x0 + x1);
-            chart
-                .draw_series(std::iter::once(Rectangle::new(
-                    [(x0, 0.0), (x1, r.mean_steps)],
-                    colour.mix(0.7).filled(),
-                )))
-                .map_err(|e| out_err(&e))?;
-            let (lo, hi) = (r.min_steps as f64, r.max_steps as f64);
-            chart
-                .draw_series([
-                    PathElement::new(vec![(xm, lo), (xm, hi)], BLACK),
-                    PathElement::new(vec![(xm - width * 0.2, lo), (xm + width * 0.2, lo)], BLACK),
-                    PathElement::new(vec![(xm - width * 0.2, hi), (xm + width * 0.2, hi)], BLACK),
-                ])
-                .map_err(|e| out_err(&e))?;
-        }
-        if text {
-            chart
-                .draw_series(std::iter::once(Rectangle::new(
-                    [(0.0, 0.0), (0.0, 0.0)],
-                    colour.filled(),
-                )))
-                .map_err(|e| out_err(&e))?
-                .label(name.as_str())
-                .legend(move |(x, y)| {
-                    Rectangle::new([(x, y - 5), (x + 10, y + 5)], colour.filled())
-                });
-        }
-    }
-    if text {
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 14))
-            .draw()
-            .map_err(|e| out_err(&e))?;
-    }
-    root.present().map_err(|e| out_err(&e))?;
-    Ok(())
+                .map(|cond| {
+                    rows.iter()
+                        .find(|r| &r.controller == name && r.condition == *cond)
+                        .map(|r| Bar {
+                            value: r.mean_steps,
+                            lo: r.min_steps as f64,
+                            hi: r.max_steps as f64,
+                            dot: None,
+                        })
+                })
+                .collect();
+            (name.clone(), bars)
+        })
+        .collect();
+    let y_max = rows.iter().map(|r| r.max_steps as f64).fold(1.0, f64::max) * 1.1;
+    grouped_bars(
+        path,
+        Layout {
+            caption: "steps tracked (bars: mean, whiskers: min-max)",
+            y_desc: "steps",
+            y_max,
+            size: (1100, 550),
+        },
+        &groups,
+        &series,
+    )
 }
 
 #[cfg(test)]

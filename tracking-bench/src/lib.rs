@@ -14,6 +14,7 @@
 //! The environment is [`tracking_env`]'s, the controllers [`tracking_baselines`]'.
 
 pub mod ablate;
+mod bars;
 pub mod compare;
 pub mod curve;
 pub mod eval;

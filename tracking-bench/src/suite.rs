@@ -3,12 +3,12 @@
 
 use std::path::Path;
 
-use plotters::prelude::*;
 use serde::Serialize;
 
 use tracking_env::episode::EpisodeMetrics;
 
-use crate::error::{Error, Result};
+use crate::bars::{Bar, Layout, grouped_bars};
+use crate::error::Result;
 use crate::eval::wilson;
 
 /// The suite's splits, in the order of its report (the first is the single-target split):
@@ -178,109 +178,36 @@ pub fn plot(
     controllers: &[String],
     path: &Path,
 ) -> Result<()> {
-    let text = crate::rollout::register_font();
-    let out_err = |e: &dyn std::fmt::Display| Error::Output {
-        path: path.display().to_string(),
-        message: e.to_string(),
-    };
-    let root = BitMapBackend::new(path, (1200, 520)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| out_err(&e))?;
-    let nc = controllers.len().max(1);
-    let groups = splits.len().max(1);
-    let mut builder = ChartBuilder::on(&root);
-    builder.margin(15);
-    if text {
-        builder
-            .caption(
-                "success rate SR (bars, whiskers: Wilson 95%) and tracking rate TR (dots)",
-                ("sans-serif", 20),
-            )
-            .x_label_area_size(40)
-            .y_label_area_size(50);
-    }
-    let mut chart = builder
-        .build_cartesian_2d(0.0..groups as f64, 0.0..1.05)
-        .map_err(|e| out_err(&e))?;
-    if text {
-        chart
-            .configure_mesh()
-            .disable_x_mesh()
-            .x_labels(groups * 2 + 1)
-            .x_label_formatter(&|x| {
-                let k = (x - 0.5).round();
-                if (x - 0.5 - k).abs() < 1e-6 && k >= 0.0 && (k as usize) < splits.len() {
-                    splits[k as usize].clone()
-                } else {
-                    String::new()
-                }
-            })
-            .y_desc("rate")
-            .label_style(("sans-serif", 13))
-            .draw()
-            .map_err(|e| out_err(&e))?;
-    }
-    let palette = [
-        BLUE,
-        RED,
-        GREEN,
-        MAGENTA,
-        CYAN,
-        BLACK,
-        RGBColor(255, 140, 0),
-    ];
-    let width = 0.8 / nc as f64;
-    for (ci, name) in controllers.iter().enumerate() {
-        let colour = palette[ci % palette.len()];
-        for (gi, split) in splits.iter().enumerate() {
-            let Some(r) = rows
+    let series: Vec<(String, Vec<Option<Bar>>)> = controllers
+        .iter()
+        .map(|name| {
+            let bars = splits
                 .iter()
-                .find(|r| &r.controller == name && &r.split == split)
-            else {
-                continue;
-            };
-            let x0 = gi as f64 + 0.1 + ci as f64 * width;
-            let x1 = x0 + width * 0.9;
-            let xm = 0.5 * (x0 + x1);
-            let (lo, hi) = r.sr_ci;
-            chart
-                .draw_series([Rectangle::new(
-                    [(x0, 0.0), (x1, r.sr)],
-                    colour.mix(0.7).filled(),
-                )])
-                .map_err(|e| out_err(&e))?;
-            chart
-                .draw_series([
-                    PathElement::new(vec![(xm, lo), (xm, hi)], BLACK),
-                    PathElement::new(vec![(xm - width * 0.2, lo), (xm + width * 0.2, lo)], BLACK),
-                    PathElement::new(vec![(xm - width * 0.2, hi), (xm + width * 0.2, hi)], BLACK),
-                ])
-                .map_err(|e| out_err(&e))?;
-            chart
-                .draw_series([Circle::new((xm, r.tr), 4, BLACK.filled())])
-                .map_err(|e| out_err(&e))?;
-        }
-        if text {
-            chart
-                .draw_series([Rectangle::new([(0.0, 0.0), (0.0, 0.0)], colour.filled())])
-                .map_err(|e| out_err(&e))?
-                .label(name.as_str())
-                .legend(move |(x, y)| {
-                    Rectangle::new([(x, y - 5), (x + 10, y + 5)], colour.filled())
-                });
-        }
-    }
-    if text {
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 14))
-            .draw()
-            .map_err(|e| out_err(&e))?;
-    }
-    root.present().map_err(|e| out_err(&e))?;
-    Ok(())
+                .map(|split| {
+                    rows.iter()
+                        .find(|r| &r.controller == name && &r.split == split)
+                        .map(|r| Bar {
+                            value: r.sr,
+                            lo: r.sr_ci.0,
+                            hi: r.sr_ci.1,
+                            dot: Some(r.tr),
+                        })
+                })
+                .collect();
+            (name.clone(), bars)
+        })
+        .collect();
+    grouped_bars(
+        path,
+        Layout {
+            caption: "success rate SR (bars, whiskers: Wilson 95%) and tracking rate TR (dots)",
+            y_desc: "rate",
+            y_max: 1.05,
+            size: (1200, 520),
+        },
+        splits,
+        &series,
+    )
 }
 
 #[cfg(test)]

@@ -13,7 +13,7 @@ use target_walker::{
 };
 
 use crate::error::{Error, Result};
-use crate::props::reference_line;
+use crate::props::{along, reference_line};
 
 /// What the distractors wear.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -209,20 +209,13 @@ impl Crowd {
             // A start beside the line, at least 2.5 m from the target's start (and so from
             // the quadrotor's, 3 m behind it, to within half a metre).
             let at = loop {
-                let mut s = rng.random::<f64>() * (total + self.config.spread);
-                let mut k = 0;
-                while k + 1 < lens.len() && s > lens[k] {
-                    s -= lens[k];
-                    k += 1;
-                }
-                let (a, b) = (line[k], line[k + 1]);
-                let dir = if lens[k] > 0.0 {
-                    (b - a) / lens[k]
-                } else {
-                    DVec2::X
-                };
+                let (on, dir) = along(
+                    &line,
+                    &lens,
+                    rng.random::<f64>() * (total + self.config.spread),
+                );
                 let off = (clearance + self.config.spread) * (2.0 * rng.random::<f64>() - 1.0);
-                let p = a + dir * s + dir.perp() * off;
+                let p = on + dir.perp() * off;
                 if (p - start.position.truncate()).length() > 2.5 {
                     break p;
                 }

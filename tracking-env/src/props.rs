@@ -149,23 +149,16 @@ impl RandomProps {
         for _ in 0..n {
             // A point along the line (past its end too: props behind the person), then a
             // perpendicular offset to one side.
-            let mut s = rng.random::<f64>() * (total + self.max_offset);
-            let mut k = 0;
-            while k + 1 < lens.len() && s > lens[k] {
-                s -= lens[k];
-                k += 1;
-            }
-            let (a, b) = (line[k], line[k + 1]);
-            let dir = if lens[k] > 0.0 {
-                (b - a) / lens[k]
-            } else {
-                DVec2::X
-            };
+            let (on, dir) = along(
+                &line,
+                &lens,
+                rng.random::<f64>() * (total + self.max_offset),
+            );
             let side = if rng.random::<bool>() { 1.0 } else { -1.0 };
             let off = clearance
                 + self.min_offset
                 + (self.max_offset - self.min_offset) * rng.random::<f64>();
-            let p = a + dir * s + dir.perp() * (side * off);
+            let p = on + dir.perp() * (side * off);
             let at = [p.x as f32, p.y as f32];
             let u = rng.random::<f32>();
             props.push(match rng.random_range(0..3) {
@@ -190,6 +183,23 @@ impl RandomProps {
         }
         Ok(props)
     }
+}
+
+/// The point at arc length `s` along the polyline `line` (segment lengths `lens`; past its
+/// end, along the last segment) and the unit direction of its segment.
+pub(crate) fn along(line: &[DVec2], lens: &[f64], mut s: f64) -> (DVec2, DVec2) {
+    let mut k = 0;
+    while k + 1 < lens.len() && s > lens[k] {
+        s -= lens[k];
+        k += 1;
+    }
+    let (a, b) = (line[k], line[k + 1]);
+    let dir = if lens[k] > 0.0 {
+        (b - a) / lens[k]
+    } else {
+        DVec2::X
+    };
+    (a + dir * s, dir)
 }
 
 /// The polyline props keep their distance from, and the extra clearance on top.
