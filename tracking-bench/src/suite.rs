@@ -254,7 +254,7 @@ mod tests {
         assert!((r.tr - 0.65).abs() < 1e-12);
         assert!((r.distractor_share - 0.1).abs() < 1e-12);
         assert!(r.sr_ci.0 < 0.5 && r.sr_ci.1 > 0.5);
-        let rows = vec![r.clone(), SuiteRow::of("suite-single", "kcf", &eps[1..2])];
+        let rows = vec![r, SuiteRow::of("suite-single", "kcf", &eps[1..2])];
         let lines = summary_lines(
             &rows,
             &["suite-single".into()],

@@ -53,7 +53,7 @@ fn non_finite_values_in_every_config_key_are_errors() {
         // Written out in full (defaults included), so that every key is there to spoil.
         let full = match TrainConfig::from_path(&path) {
             Ok(c) => toml::Value::try_from(&c).unwrap(),
-            Err(_) => toml::Value::try_from(&DistillRunConfig::from_path(&path).unwrap()).unwrap(),
+            Err(_) => toml::Value::try_from(DistillRunConfig::from_path(&path).unwrap()).unwrap(),
         };
         let distill = full.get("distill").is_some();
         let mut paths = Vec::new();

@@ -21,7 +21,7 @@ fn bench(c: &mut Criterion) {
         d.count = 4;
     }
     suite.lighting = Some(tracking_env::Lighting::default());
-    suite.effects = tracking_env::cam_render::Effects {
+    suite.effects = cam_render::Effects {
         exposure: [0.6, 1.5],
         noise_std: 4.0,
         shutter: 0.01,
@@ -34,7 +34,7 @@ fn bench(c: &mut Criterion) {
         ),
         (
             "step_with_labels_4_people_light_effects",
-            TrackingEnv::new(suite.clone()).unwrap(),
+            TrackingEnv::new(suite).unwrap(),
         ),
     ];
     for (name, mut env) in envs {

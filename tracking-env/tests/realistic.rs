@@ -269,10 +269,7 @@ fn bad_realistic_settings_name_their_key() {
             .to_string();
         assert!(e.contains(key), "{to}: {e}");
     }
-    let light = format!(
-        "{}\n[lighting]\nambient = [0.5, 0.1]\n",
-        base.replace("[distractors]", "[distractors]")
-    );
+    let light = format!("{base}\n[lighting]\nambient = [0.5, 0.1]\n");
     let e = Scenario::from_toml_str(&light, "test")
         .unwrap_err()
         .to_string();

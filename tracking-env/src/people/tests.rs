@@ -171,7 +171,7 @@ fn impossible_crowds_are_errors_naming_the_key() {
                 speed: SpeedProfile::Constant {
                     speed: f64::INFINITY,
                 },
-                ..d.clone()
+                ..d
             },
             "speed",
         ),
