@@ -20,7 +20,7 @@ use candle_core::{D, Tensor};
 use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rl_policy::checkpoint::{FORMAT, Sidecar, read_sidecar, read_tensors, write_tensors};
+use rl_policy::checkpoint::{FORMAT, Sidecar, read_sidecar, read_verified_tensors, write_tensors};
 use rl_policy::{BnMode, Policy, write_obs_f32};
 use serde::{Deserialize, Serialize};
 
@@ -283,7 +283,7 @@ impl<P: Policy> DistillTrainer<P> {
                 fields: vec![format!("checkpoint {:?}, config {:?}", state.config, want)],
             });
         }
-        let tensors = read_tensors(path, policy.device())?;
+        let tensors = read_verified_tensors(path, &sidecar, policy.device())?;
         policy.load_state(&tensors)?;
         let mut t = Self::new(policy, config.clone())?;
         t.opt.load_state(&tensors, state.adam_step)?;
@@ -661,6 +661,7 @@ impl<P: Policy> Trainer for DistillTrainer<P> {
             step: self.global_step,
             seed: self.config.seed,
             extra: serde_json::json!({ "distill": state, "trainer": { "iteration": self.iteration, "wall_s": self.wall_s } }),
+            weights_sha256: None,
         };
         Ok(write_tensors(path, &tensors, &sidecar)?)
     }
@@ -679,7 +680,7 @@ pub fn load_weights<P: Policy>(policy: &mut P, path: &Path) -> Result<()> {
             policy.architecture()
         )));
     }
-    let tensors: HashMap<String, Tensor> = read_tensors(path, policy.device())?;
+    let tensors: HashMap<String, Tensor> = read_verified_tensors(path, &sidecar, policy.device())?;
     policy.load_state(&tensors)?;
     Ok(())
 }

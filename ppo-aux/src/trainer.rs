@@ -9,7 +9,7 @@ use candle_core::{Device, Tensor};
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
-use rl_policy::checkpoint::{FORMAT, Sidecar, read_sidecar, read_tensors, write_tensors};
+use rl_policy::checkpoint::{FORMAT, Sidecar, read_sidecar, read_verified_tensors, write_tensors};
 use rl_policy::{BnMode, Policy, Sampling, write_obs_f32};
 use serde::{Deserialize, Serialize};
 
@@ -138,7 +138,7 @@ impl<P: Policy> PpoTrainer<P> {
                 policy.architecture()
             )));
         }
-        let tensors = read_tensors(path, policy.device())?;
+        let tensors = read_verified_tensors(path, &sidecar, policy.device())?;
         policy.load_state(&tensors)?;
         let mut t = Self::new(policy, state.config.clone())?;
         t.opt.load_state(&tensors, state.adam_step)?;
@@ -757,6 +757,7 @@ impl<P: Policy> Trainer for PpoTrainer<P> {
             step: self.global_step,
             seed: self.config.seed,
             extra: serde_json::json!({ "trainer": state }),
+            weights_sha256: None,
         };
         Ok(write_tensors(path, &tensors, &sidecar)?)
     }

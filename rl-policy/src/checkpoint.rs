@@ -10,7 +10,9 @@
 //!   `critic.0/2` as in an `nn.Sequential`), so `torch_policy_bench.py`'s `Policy` loads
 //!   them with `load_state_dict(..., strict=False)` after renaming nothing. Extra tensors
 //!   (an optimiser's moments, under a prefix such as `optim.`) may ride along.
-//! - `model.json`: the [`Sidecar`].
+//! - `model.json`: the [`Sidecar`], with the SHA-256 of the weights file's bytes
+//!   (`weights_sha256`), checked on every load: a file whose bytes changed after it was
+//!   written (a flipped bit in a weight included) is refused before it flies.
 
 use std::collections::{BTreeMap, HashMap};
 use std::io::Write;
@@ -44,6 +46,60 @@ pub struct Sidecar {
     /// Free-form metadata of the trainer (config, metrics), kept as given.
     #[serde(default)]
     pub extra: serde_json::Value,
+    /// SHA-256 of the weights file, lowercase hex: written by [`write_tensors`], checked by
+    /// [`read_verified_tensors`] (a sidecar without one, from before digests existed, is
+    /// refused until [`add_digest`] records one).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub weights_sha256: Option<String>,
+}
+
+/// The SHA-256 of `bytes`, lowercase hex.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    use sha2::{Digest, Sha256};
+    Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+/// Checks `bytes` (the weights file `origin`) against the digest in `sidecar`.
+pub fn verify_digest(bytes: &[u8], sidecar: &Sidecar, origin: &Path) -> Result<()> {
+    let Some(want) = &sidecar.weights_sha256 else {
+        return Err(ckpt_err(
+            origin,
+            "the sidecar has no content digest (`weights_sha256`: written before digests \
+             existed); record one for the weights as they are with \
+             `rl_policy::checkpoint::add_digest` (`cargo run -p rl-policy --example add_digest -- FILE`) \
+             once you trust the file",
+        ));
+    };
+    let got = sha256_hex(bytes);
+    if &got != want {
+        return Err(ckpt_err(
+            origin,
+            format!(
+                "content digest mismatch: the weights' SHA-256 is {got}, the sidecar recorded {want} \
+                 (the file changed after it was written)"
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Records the digest of a checkpoint's weights, as they are now, in its sidecar (for a
+/// checkpoint written before digests existed; a digest already there must match).
+pub fn add_digest(path: &Path) -> Result<()> {
+    let mut sidecar = read_sidecar(path)?;
+    let bytes = std::fs::read(path).map_err(|source| Error::Io {
+        path: path.display().to_string(),
+        source,
+    })?;
+    if sidecar.weights_sha256.is_some() {
+        return verify_digest(&bytes, &sidecar, path);
+    }
+    sidecar.weights_sha256 = Some(sha256_hex(&bytes));
+    let json = serde_json::to_vec_pretty(&sidecar).map_err(|e| ckpt_err(path, e.to_string()))?;
+    write_atomic(&sidecar_path(path), &json)
 }
 
 /// The sidecar path of a weights path (`x.safetensors` -> `x.json`).
@@ -106,7 +162,11 @@ pub fn write_tensors(
         .map_err(|e| ckpt_err(path, format!("serialising: {e}")))?;
     // The sidecar first: a run killed between the two writes leaves a sidecar without its
     // tensors, which no one lists as a checkpoint, never tensors without their sidecar.
-    let json = serde_json::to_vec_pretty(sidecar).map_err(|e| ckpt_err(path, e.to_string()))?;
+    let sidecar = Sidecar {
+        weights_sha256: Some(sha256_hex(&bytes)),
+        ..sidecar.clone()
+    };
+    let json = serde_json::to_vec_pretty(&sidecar).map_err(|e| ckpt_err(path, e.to_string()))?;
     write_atomic(&sidecar_path(path), &json)?;
     write_atomic(path, &bytes)
 }
@@ -141,6 +201,23 @@ pub fn read_tensors(path: &Path, device: &Device) -> Result<HashMap<String, Tens
         source,
     })?;
     parse_tensors(&bytes, path, device)
+}
+
+/// Reads the tensors of a checkpoint whose sidecar is `sidecar`, refusing them unless their
+/// bytes have the sidecar's digest ([`verify_digest`]).
+pub fn read_verified_tensors(
+    path: &Path,
+    sidecar: &Sidecar,
+    device: &Device,
+) -> Result<HashMap<String, Tensor>> {
+    let bytes = std::fs::read(path).map_err(|source| Error::Io {
+        path: path.display().to_string(),
+        source,
+    })?;
+    // Parsed first (a truncated file is named as such), then checked before any use.
+    let tensors = parse_tensors(&bytes, path, device)?;
+    verify_digest(&bytes, sidecar, path)?;
+    Ok(tensors)
 }
 
 /// Parses safetensors bytes held in memory; `origin` names them in errors.
@@ -221,6 +298,7 @@ impl TrackerNet {
             step,
             seed,
             extra,
+            weights_sha256: None,
         };
         write_tensors(path, &all, &sidecar)
     }
@@ -231,7 +309,7 @@ impl TrackerNet {
         let sidecar = read_sidecar(path)?;
         // The sidecar is checked before the (larger) weights are read.
         architecture_of(path, &sidecar)?;
-        let tensors = read_tensors(path, device)?;
+        let tensors = read_verified_tensors(path, &sidecar, device)?;
         Self::from_checkpoint_parts(path, sidecar, tensors, device)
     }
 
@@ -247,6 +325,7 @@ impl TrackerNet {
         let sidecar = parse_sidecar(sidecar, &sidecar_path(origin))?;
         architecture_of(origin, &sidecar)?;
         let tensors = parse_tensors(weights, origin, device)?;
+        verify_digest(weights, &sidecar, origin)?;
         Self::from_checkpoint_parts(origin, sidecar, tensors, device)
     }
 

@@ -343,6 +343,33 @@ fn damaged_or_mismatched_checkpoints_are_typed_errors() {
     );
     write_tensors(&miss, &t, &side).unwrap();
     assert!(msg(TrackerNet::load(&miss, &Device::Cpu)).contains("shape"));
+    // One flipped bit in a weight (not the header): the digest refuses the file.
+    let mut flipped = std::fs::read(&path).unwrap();
+    let k = flipped.len() - 5;
+    flipped[k] ^= 0x10;
+    let bad = dir.join("flipped.safetensors");
+    std::fs::write(&bad, &flipped).unwrap();
+    std::fs::copy(sidecar_path(&path), sidecar_path(&bad)).unwrap();
+    assert!(msg(TrackerNet::load(&bad, &Device::Cpu)).contains("digest mismatch"));
+    let side_bytes = std::fs::read(sidecar_path(&path)).unwrap();
+    assert!(
+        msg(TrackerNet::load_from_bytes(
+            &flipped,
+            &side_bytes,
+            &bad,
+            &Device::Cpu
+        ))
+        .contains("digest mismatch")
+    );
+    // A sidecar without a digest (from before digests) is refused until one is recorded.
+    let mut old = read_sidecar(&path).unwrap();
+    old.weights_sha256 = None;
+    let legacy = dir.join("legacy.safetensors");
+    std::fs::copy(&path, &legacy).unwrap();
+    std::fs::write(sidecar_path(&legacy), serde_json::to_vec(&old).unwrap()).unwrap();
+    assert!(msg(TrackerNet::load(&legacy, &Device::Cpu)).contains("no content digest"));
+    checkpoint::add_digest(&legacy).unwrap();
+    assert!(TrackerNet::load(&legacy, &Device::Cpu).is_ok());
     // A corrupt sidecar; a missing file.
     std::fs::write(sidecar_path(&miss), b"{not json").unwrap();
     assert!(msg(TrackerNet::load(&miss, &Device::Cpu)).contains("sidecar"));
