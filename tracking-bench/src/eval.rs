@@ -74,6 +74,10 @@ pub struct EvalSummary {
     /// Episodes that ended in a collision (`end_on_collision`; 0 in older rows likewise).
     #[serde(default)]
     pub collided: usize,
+    /// The field's success rate, tracking rate and collision rate (SR, TR, CR:
+    /// [`EpisodeMetrics`]); `None` in rows written before the columns existed.
+    #[serde(default)]
+    pub sr_tr_cr: Option<(f64, f64, f64)>,
 }
 
 impl EvalSummary {
@@ -119,20 +123,28 @@ impl EvalSummary {
             ends,
             lost,
             collided,
+            sr_tr_cr: Some((
+                eps.iter().filter(|e| e.sr).count() as f64 / nf,
+                eps.iter().map(|e| e.tracking_rate).sum::<f64>() / nf,
+                eps.iter().filter(|e| e.collision).count() as f64 / nf,
+            )),
         }
     }
 
     /// One line: `episodes=.. completion=.. [lo, hi] mean_steps=.. +- ..`.
     pub fn line(&self) -> String {
         format!(
-            "episodes={} completion={:.3} completion_ci95=[{:.3},{:.3}] mean_steps={:.1} steps_ci95={:.1} mean_return={:.2}",
+            "episodes={} completion={:.3} completion_ci95=[{:.3},{:.3}] mean_steps={:.1} steps_ci95={:.1} mean_return={:.2}{}",
             self.episodes,
             self.completion,
             self.completion_ci.0,
             self.completion_ci.1,
             self.mean_steps,
             self.steps_ci95,
-            self.mean_return
+            self.mean_return,
+            self.sr_tr_cr.map_or(String::new(), |(sr, tr, cr)| format!(
+                " sr={sr:.3} tr={tr:.3} cr={cr:.3}"
+            ))
         )
     }
 }
@@ -174,14 +186,14 @@ pub struct EvalRow {
 }
 
 /// The CSV header of [`EvalRow`]s.
-pub const CSV_HEADER: &str = "checkpoint,iteration,global_step,wall_s,scenario,split,first_seed,episodes,completion,completion_lo,completion_hi,mean_steps,steps_ci95,mean_return,out_of_view,distance,finished,crash,step_limit,lost,collision";
+pub const CSV_HEADER: &str = "checkpoint,iteration,global_step,wall_s,scenario,split,first_seed,episodes,completion,completion_lo,completion_hi,mean_steps,steps_ci95,mean_return,out_of_view,distance,finished,crash,step_limit,lost,collision,sr,tr,cr";
 
 impl EvalRow {
     /// The CSV line.
     pub fn csv(&self) -> String {
         let s = &self.summary;
         format!(
-            "{},{},{},{:.1},{},{},{},{},{:.4},{:.4},{:.4},{:.2},{:.2},{:.3},{},{},{},{},{},{},{}",
+            "{},{},{},{:.1},{},{},{},{},{:.4},{:.4},{:.4},{:.2},{:.2},{:.3},{},{},{},{},{},{},{},{}",
             self.checkpoint,
             self.iteration,
             self.global_step,
@@ -202,7 +214,10 @@ impl EvalRow {
             s.ends[3],
             s.ends[4],
             s.lost,
-            s.collided
+            s.collided,
+            s.sr_tr_cr.map_or(",,".to_string(), |(a, b, c)| format!(
+                "{a:.4},{b:.4},{c:.4}"
+            ))
         )
     }
 
@@ -210,7 +225,7 @@ impl EvalRow {
     /// and `collision` columns).
     pub fn parse(line: &str) -> Option<Self> {
         let f: Vec<&str> = line.split(',').collect();
-        if f.len() != 19 && f.len() != 21 {
+        if ![19, 21, 24].contains(&f.len()) {
             return None;
         }
         let split = match f[5] {
@@ -235,8 +250,17 @@ impl EvalRow {
                 steps_ci95: f[12].parse().ok()?,
                 mean_return: f[13].parse().ok()?,
                 ends: [u(14)?, u(15)?, u(16)?, u(17)?, u(18)?],
-                lost: if f.len() == 21 { u(19)? } else { 0 },
-                collided: if f.len() == 21 { u(20)? } else { 0 },
+                lost: if f.len() > 19 { u(19)? } else { 0 },
+                collided: if f.len() > 19 { u(20)? } else { 0 },
+                sr_tr_cr: if f.len() == 24 && !f[21].is_empty() {
+                    Some((
+                        f[21].parse().ok()?,
+                        f[22].parse().ok()?,
+                        f[23].parse().ok()?,
+                    ))
+                } else {
+                    None
+                },
             },
         })
     }
@@ -452,9 +476,16 @@ mod tests {
                 ends: [10, 15, 25, 0, 0],
                 lost: 0,
                 collided: 0,
+                sr_tr_cr: Some((0.5, 0.75, 0.0)),
             },
         };
-        assert_eq!(EvalRow::parse(&row.csv()), Some(row));
+        assert_eq!(EvalRow::parse(&row.csv()), Some(row.clone()));
+        // A row of the older 19-column form parses, without SR, TR and CR.
+        let line = row.csv();
+        let old: Vec<&str> = line.split(',').take(19).collect();
+        let parsed = EvalRow::parse(&old.join(",")).unwrap();
+        assert_eq!(parsed.summary.sr_tr_cr, None);
+        assert_eq!(parsed.summary.completion, row.summary.completion);
         assert!(EvalRow::parse("x,1,2").is_none());
     }
 }

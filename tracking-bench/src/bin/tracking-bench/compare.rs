@@ -1,5 +1,6 @@
 //! `tracking-bench compare`: Fig. 8, every controller on the same episodes under the four
-//! randomness conditions.
+//! randomness conditions; `episodes.csv` holds every episode's metrics (SR, TR, CR
+//! included).
 
 use std::path::PathBuf;
 
@@ -53,11 +54,23 @@ fn compare_command(
     }
     let pb = bar((controllers.len() * 4 * episodes) as u64, "episodes");
     let mut rows = Vec::new();
+    let mut per_episode = format!(
+        "colours,speed,controller,{}\n",
+        tracking_env::episode::CSV_HEADER
+    );
     let seeds: Vec<u64> = (0..episodes as u64).map(|k| seed + k).collect();
     for cond in Condition::ALL {
         let sc = cond.apply(&base)?;
         for (c, spec) in controllers.iter().zip(&specs) {
             let eps = spec.episodes(&sc, &seeds, &mut |_| pb.inc(1))?;
+            let kind = |random: bool| if random { "random" } else { "fixed" };
+            for line in tracking_env::episode::csv_rows(&eps).lines() {
+                per_episode.push_str(&format!(
+                    "{},{},{c},{line}\n",
+                    kind(cond.colours_per_step),
+                    kind(cond.speed_per_step)
+                ));
+            }
             let row = CompareRow::of(c, cond, &eps);
             pb.suspend(|| {
                 println!(
@@ -88,6 +101,7 @@ fn compare_command(
     };
     write("compare.md", &md)?;
     write("compare.csv", &csv(&rows))?;
+    write("episodes.csv", &per_episode)?;
     plot(&rows, &controllers, &out.join("compare.png"))?;
     println!("{md}");
     println!("results: {}", out.display());
