@@ -55,7 +55,10 @@ def test_vector_infos_carry_the_metrics_and_a_lost_episode_ends_lost():
         assert info["lost_steps"].shape == (2,)
         assert info["tracked"].dtype == np.bool_
         for k in np.flatnonzero(term | trunc):
-            ends.add(info["end_reason"][k])
+            final = info["final_info"]
+            ends.add(final["end_reason"][k])
+            assert final["lost_steps"][k] == 51
+            assert not final["tracked"][k]
     # Hovering loses a person at walking pace; the patience (50 steps) then ends it.
     assert ends == {"lost"}
 

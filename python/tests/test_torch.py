@@ -51,6 +51,22 @@ def test_a_torch_checkpoint_loads_in_rust_and_matches(tmp_path, rollout_obs):
         assert torch.equal(saved[k], v), k
 
 
+def test_a_flipped_bit_in_a_weight_is_refused_by_rust_and_torch(tmp_path):
+    net = TrackerNet(TrackerNetConfig())
+    path = tmp_path / "ok.safetensors"
+    net.save_checkpoint(path)
+    uat.Model.load(str(path))  # intact: loads
+    data = bytearray(path.read_bytes())
+    data[-7] ^= 0x04  # a bit of the last weight, not the header
+    bad = tmp_path / "bad.safetensors"
+    bad.write_bytes(bytes(data))
+    bad.with_suffix(".json").write_text(path.with_suffix(".json").read_text())
+    with pytest.raises(uat.TrackingError, match="digest mismatch"):
+        uat.Model.load(str(bad))
+    with pytest.raises(ValueError, match="digest mismatch"):
+        TrackerNet.from_checkpoint(bad)
+
+
 def test_fine_tuning_step_runs_and_changes_the_weights(rollout_obs):
     net = TrackerNet.from_checkpoint("learned")
     net.train()

@@ -171,19 +171,29 @@ class TrackerNet(nn.Module):
     def from_checkpoint(cls, source: str | Path) -> "TrackerNet":
         """Loads a checkpoint: a path to ``x.safetensors`` (beside ``x.json``) or the name of
         a model shipped in the package (``"learned"``). Batch norm is left in eval mode."""
-        from safetensors.torch import load, load_file
+        import hashlib
+
+        from safetensors.torch import load
 
         path = Path(source)
         if path.suffix == ".safetensors" or path.exists():
             sidecar = json.loads(path.with_suffix(".json").read_text())
-            tensors = load_file(str(path))
+            weights = path.read_bytes()
         else:
             from . import _native
 
             weights, text = _native.shipped_model_bytes(str(source))
-            sidecar, tensors = json.loads(text), load(weights)
+            sidecar = json.loads(text)
         if sidecar.get("format") != FORMAT:
             raise ValueError(f"{source}: sidecar format {sidecar.get('format')!r}, expected {FORMAT!r}")
+        # The same content check as Rust's: weights changed after they were written are refused.
+        want = sidecar.get("weights_sha256")
+        if want is None:
+            raise ValueError(f"{source}: the sidecar has no content digest (weights_sha256)")
+        got = hashlib.sha256(weights).hexdigest()
+        if got != want:
+            raise ValueError(f"{source}: content digest mismatch: weights {got}, sidecar {want}")
+        tensors = load(bytes(weights))
         net = cls(TrackerNetConfig(**sidecar["architecture"]))
         missing, unexpected = net.load_state_dict(tensors, strict=False)
         missing = [m for m in missing if not m.endswith("num_batches_tracked")]
@@ -194,11 +204,17 @@ class TrackerNet(nn.Module):
 
     def save_checkpoint(self, path: str | Path, *, step: int = 0, seed: int = 0, extra=None) -> None:
         """Writes ``path`` (safetensors) and its sidecar ``path.with_suffix('.json')`` in
-        the Rust format (sidecar first, each through a temporary file and a rename)."""
+        the Rust format, with the weights' SHA-256 (``weights_sha256``) that Rust checks on
+        load: the weights go to a temporary file, the sidecar is written (temporary file,
+        rename), then the weights are renamed into place."""
+        import hashlib
+
         from safetensors.torch import save_file
 
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
+        weights_tmp = path.with_name(f".{path.name}.tmp")
+        save_file(self.checkpoint_tensors(), str(weights_tmp))
         sidecar = {
             "format": FORMAT,
             "architecture": asdict(self.config),
@@ -206,11 +222,10 @@ class TrackerNet(nn.Module):
             "step": int(step),
             "seed": int(seed),
             "extra": extra,
+            "weights_sha256": hashlib.sha256(weights_tmp.read_bytes()).hexdigest(),
         }
         side = path.with_suffix(".json")
         tmp = side.with_name(f".{side.name}.tmp")
         tmp.write_text(json.dumps(sidecar, indent=2))
         tmp.replace(side)
-        tmp = path.with_name(f".{path.name}.tmp")
-        save_file(self.checkpoint_tensors(), str(tmp))
-        tmp.replace(path)
+        weights_tmp.replace(path)
