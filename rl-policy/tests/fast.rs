@@ -40,6 +40,26 @@ fn random_state(cfg: &TrackerNetConfig, seed: u64) -> HashMap<String, Tensor> {
             .collect();
         m.insert(name, Tensor::from_vec(v, shape, &Device::Cpu).unwrap());
     }
+    // Conv1a's bias keeps every channel alive on every frame: at least the sum of the
+    // filter's negative weights (inputs are in [0, 1]), so no channel is zero over a whole
+    // frame, whatever the draw. A smaller margin (0.8 alone) let seed 185 of the
+    // architecture property (two input channels) kill a channel, and the tied max-pool
+    // gave batch norm's gradients of 4.3 against the reference's 78.9.
+    let w = m["enc.conv1a.weight"].clone();
+    let bias: Vec<f32> = w
+        .flatten_from(1)
+        .unwrap()
+        .to_vec2::<f32>()
+        .unwrap()
+        .iter()
+        .zip(m["enc.conv1a.bias"].to_vec1::<f32>().unwrap())
+        .map(|(row, b)| b + row.iter().filter(|v| **v < 0.0).map(|v| -v).sum::<f32>())
+        .collect();
+    let n = bias.len();
+    m.insert(
+        "enc.conv1a.bias".into(),
+        Tensor::from_vec(bias, n, &Device::Cpu).unwrap(),
+    );
     // Running statistics near the unit scale: with tiny variances the attention's sigmoids
     // saturate, where `1 - sigmoid` keeps few significant bits and two correct
     // implementations that sum in different orders disagree by ~1e-2.
@@ -230,8 +250,8 @@ fn compare_on(cfg: TrackerNetConfig, x: &Tensor, mode: BnMode, share: bool, seed
         if e >= 1e-3 {
             bad.push(format!(
                 "{name} {e:e} got {:?} want {:?}",
-                &got[..3],
-                &want[..3]
+                &got[..got.len().min(3)],
+                &want[..want.len().min(3)]
             ));
         }
     }
@@ -239,6 +259,27 @@ fn compare_on(cfg: TrackerNetConfig, x: &Tensor, mode: BnMode, share: bool, seed
         bad.is_empty(),
         "{tag}: gradients differ (relative): {bad:?}"
     );
+}
+
+/// The draw on which the architecture property once failed (a channel dead over a whole
+/// frame, so a tied max-pool): now kept alive by `random_state`.
+#[test]
+fn a_two_channel_architecture_matches_on_the_draw_that_once_tied() {
+    let cfg = TrackerNetConfig {
+        frames: 3,
+        channels: 2,
+        image_size: 29,
+        encoder_channels: 2,
+        attention_hidden: 3,
+        temporal_channels: 3,
+        w_channels: 1,
+        feature_dim: 9,
+        actor_hidden: [5, 4],
+        critic_hidden: 3,
+        action_dim: 1,
+        init_log_std: 0.0,
+    };
+    compare_seeded(cfg, 1, false, BnMode::Eval, true, 185);
 }
 
 #[test]
