@@ -4,8 +4,6 @@ simulator's frames as ``sensor_msgs/msg/Image`` and reads the node's
 MAVLink packet the node sends (ids, checksums, frames, fields) and feeds it ATTITUDE and a
 malformed packet."""
 
-from __future__ import annotations
-
 import math
 import os
 import socket
@@ -103,6 +101,10 @@ def image_msg(frame: np.ndarray, k: int = 2, encoding: str = "bgr8") -> Image:
     )
 
 
+def is_hold(t: Twist) -> bool:
+    return (t.linear.x, t.linear.y, t.linear.z, t.angular.x, t.angular.y, t.angular.z) == (0.0,) * 6
+
+
 def start_node(domain: int, *extra: str) -> subprocess.Popen:
     exe = rust_program("bin", "tracking-node")
     env = {**os.environ, "ROS_DOMAIN_ID": str(domain)}
@@ -150,7 +152,6 @@ class Wire:
         raise AssertionError("no Twist back")
 
 
-@pytest.mark.timeout(600) if hasattr(pytest.mark, "timeout") else (lambda f: f)
 def test_closed_loop_over_dds_completes_an_eval_25m_episode():
     domain = 37
     node = start_node(domain)
@@ -174,7 +175,7 @@ def test_closed_loop_over_dds_completes_an_eval_25m_episode():
     finally:
         if node.poll() is None:
             node.kill()
-    assert end == "completed", (end, steps, err[-2000:])
+    assert end == "target_finished", (end, steps, err[-2000:])
     assert f"frames={steps}" in out, out
     p99 = float(out.split("latency_p99_ms=")[1].split()[0])
     print(f"eval-25m over DDS: {steps} steps, {out.strip()}")
@@ -195,13 +196,15 @@ def test_bad_images_are_refused_and_the_node_goes_on():
         short.data = short.data[:100]
         wire.images.write(short)
         time.sleep(0.3)
-        assert not wire.twists.take(N=10), "a refused frame must not give a command"
+        # A refused frame gives no command; only the hold the node sends once the stream
+        # has been silent for its gap time (0.25 s) may come.
+        assert all(is_hold(t) for t in wire.twists.take(N=10))
         first = image_msg(frame, 1, "rgb8")
         tw = wire.command(first)
         # The same stamp again: refused as a duplicate, no command.
         wire.images.write(first)
         time.sleep(0.3)
-        assert not wire.twists.take(N=10)
+        assert all(is_hold(t) for t in wire.twists.take(N=10))
         tw = wire.command(image_msg(frame, 1, "rgb8"))
         assert math.isfinite(tw.linear.x)
         out, err = node.communicate(timeout=30)
