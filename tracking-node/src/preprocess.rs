@@ -25,14 +25,15 @@ struct Taps {
     weights: Vec<f32>,
 }
 
-/// The box filter from the source interval `[lo, lo + n * scale)` onto `n` outputs.
-fn taps(lo: f64, scale: f64, n: usize) -> Vec<Taps> {
+/// The box filter from the source interval `[lo, lo + n * scale)` onto `n` outputs, on a
+/// source of `size` samples (taps past its ends are dropped).
+fn taps(lo: f64, scale: f64, n: usize, size: usize) -> Vec<Taps> {
     (0..n)
         .map(|i| {
             let a = lo + i as f64 * scale;
             let b = a + scale;
-            let start = a.floor().max(0.0) as usize;
-            let end = b.ceil() as usize;
+            let end = (b.ceil().max(1.0) as usize).min(size);
+            let start = (a.floor().max(0.0) as usize).min(end - 1);
             let weights = (start..end)
                 .map(|s| {
                     let cover = (b.min(s as f64 + 1.0) - a.max(s as f64)).max(0.0);
@@ -133,8 +134,9 @@ impl Preprocessor {
         let key = (image.width, image.height);
         if self.cached.as_ref().map(|c| c.0) != Some(key) {
             let [x0, y0, cw, ch] = self.crop(image.width, image.height)?;
-            let cols = taps(x0, cw / self.out_w as f64, self.out_w);
-            let rows = taps(y0, ch / self.out_h as f64, self.out_h);
+            let size = |n: u32| n as usize;
+            let cols = taps(x0, cw / self.out_w as f64, self.out_w, size(image.width));
+            let rows = taps(y0, ch / self.out_h as f64, self.out_h, size(image.height));
             self.cached = Some((key, cols, rows));
         }
         let Some((_, cols, rows)) = &self.cached else {
@@ -143,18 +145,18 @@ impl Preprocessor {
         let ch = image.encoding.channels();
         let [ro, go, bo] = image.encoding.rgb_offsets();
         let step = image.step as usize;
-        let (w, h) = (image.width as usize, image.height as usize);
+        let w = image.width as usize;
         let row_buf = &mut self.row_buf;
         row_buf.resize(self.out_w * 3, 0.0);
         for (oy, ty) in rows.iter().enumerate() {
             row_buf.fill(0.0);
             for (k, &wy) in ty.weights.iter().enumerate() {
-                let sy = (ty.start + k).min(h - 1);
+                let sy = ty.start + k;
                 let src = &image.data[sy * step..sy * step + w * ch];
                 for (ox, tx) in cols.iter().enumerate() {
                     let mut acc = [0.0f32; 3];
-                    for (j, &wx) in tx.weights.iter().enumerate() {
-                        let p = &src[(tx.start + j).min(w - 1) * ch..];
+                    let px = &src[tx.start * ch..(tx.start + tx.weights.len()) * ch];
+                    for (p, &wx) in px.chunks_exact(ch).zip(&tx.weights) {
                         acc[0] += wx * p[ro] as f32;
                         acc[1] += wx * p[go] as f32;
                         acc[2] += wx * p[bo] as f32;
@@ -180,7 +182,7 @@ mod tests {
 
     #[test]
     fn taps_of_an_integer_factor_are_equal_weights() {
-        let t = taps(0.0, 2.0, 3);
+        let t = taps(0.0, 2.0, 3, 6);
         assert_eq!(t[1].start, 2);
         assert_eq!(t[1].weights, vec![0.5, 0.5]);
     }

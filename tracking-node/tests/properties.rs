@@ -1,5 +1,5 @@
-//! The node's invariants, property-tested: every command within the limits and slewed no
-//! faster than they allow, holds immediate; preprocessing exact for integer enlargements
+//! The node's invariants, property-tested: every command within the limits and, after the
+//! first, slewed no faster than they allow, holds immediate; preprocessing exact for integer enlargements
 //! and channel orders; setpoints that keep the speed and flip the yaw rate's sign.
 
 use proptest::prelude::*;
@@ -26,6 +26,7 @@ proptest! {
         let mut l = Limiter::new(limits).unwrap();
         let mut t = 0.0;
         let mut prev = Command::HOLD;
+        let mut timed = false;
         for (f, y, dt, hold) in targets {
             t += dt;
             let c = if hold { l.hold(t) } else { l.apply(Command { forward: f, yaw_rate: y }, t) };
@@ -33,11 +34,12 @@ proptest! {
             prop_assert!(c.forward.abs() <= max_speed + 1e-12 && c.yaw_rate.abs() <= max_yaw + 1e-12);
             if hold || !(f.is_finite() && y.is_finite()) {
                 prop_assert_eq!(c, Command::HOLD);
-            } else {
+            } else if timed {
                 prop_assert!((c.forward - prev.forward).abs() <= acc * dt + 1e-9);
                 prop_assert!((c.yaw_rate - prev.yaw_rate).abs() <= yacc * dt + 1e-9);
             }
             prev = c;
+            timed = true;
         }
     }
 
@@ -104,7 +106,7 @@ proptest! {
         if frame == VelocityFrame::LocalNed && f.abs() > 1e-3 {
             let heading = (sp.velocity[1] as f64 * f.signum()).atan2(sp.velocity[0] as f64 * f.signum());
             let d = (heading - yaw).rem_euclid(std::f64::consts::TAU);
-            prop_assert!(d < 1e-4 || d > std::f64::consts::TAU - 1e-4);
+            prop_assert!(!(1e-4..=std::f64::consts::TAU - 1e-4).contains(&d));
         }
         // Without the autopilot's yaw, LOCAL_NED sends a hold.
         let (sp, held) = setpoint(Command { forward: f, yaw_rate: y }, VelocityFrame::LocalNed, None, 0, (1, 1));

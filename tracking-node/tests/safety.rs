@@ -120,9 +120,11 @@ fn duplicate_and_out_of_order_stamps_and_bad_images_change_nothing() {
 /// Frames of an episode that turns away from the person at 1 rad/s and keeps going for
 /// `n` steps out of sight (a patience of 150 steps): `(rgb, person's pixels)`.
 fn turning_away(n: usize) -> Vec<(Vec<u8>, u32)> {
-    let mut sc = Scenario::default();
-    sc.c_yaw = 1.0;
-    sc.lost_patience_steps = Some(150);
+    let sc = Scenario {
+        c_yaw: 1.0,
+        lost_patience_steps: Some(150),
+        ..Scenario::default()
+    };
     let mut env = TrackingEnv::new(sc).unwrap();
     env.reset(4).unwrap();
     let mut v = vec![(env.frame().rgb.clone(), env.frame().target_pixels)];
