@@ -132,15 +132,15 @@ impl Preprocessor {
             )));
         }
         let key = (image.width, image.height);
-        if self.cached.as_ref().map(|c| c.0) != Some(key) {
-            let [x0, y0, cw, ch] = self.crop(image.width, image.height)?;
-            let size = |n: u32| n as usize;
-            let cols = taps(x0, cw / self.out_w as f64, self.out_w, size(image.width));
-            let rows = taps(y0, ch / self.out_h as f64, self.out_h, size(image.height));
-            self.cached = Some((key, cols, rows));
-        }
-        let Some((_, cols, rows)) = &self.cached else {
-            unreachable!("set above")
+        let (_, cols, rows) = match self.cached.take() {
+            Some(f) if f.0 == key => self.cached.insert(f),
+            _ => {
+                let [x0, y0, cw, ch] = self.crop(image.width, image.height)?;
+                let size = |n: u32| n as usize;
+                let cols = taps(x0, cw / self.out_w as f64, self.out_w, size(image.width));
+                let rows = taps(y0, ch / self.out_h as f64, self.out_h, size(image.height));
+                self.cached.insert((key, cols, rows))
+            }
         };
         let ch = image.encoding.channels();
         let [ro, go, bo] = image.encoding.rgb_offsets();
