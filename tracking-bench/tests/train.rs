@@ -134,6 +134,22 @@ fn the_shipped_configs_parse_and_differ_only_where_documented() {
     )))
     .unwrap();
     assert_eq!(d.network.action_dim, 2);
+    // The aggregated route differs from it in the aggregation, beta's decay and the run's
+    // length and checkpoints only.
+    let agg = tracking_bench::train::DistillRunConfig::from_path(&PathBuf::from(format!(
+        "{root}/configs/distill-aggregate.toml"
+    )))
+    .unwrap();
+    assert_eq!(
+        (agg.distill.replay_iterations, agg.distill.beta_decay),
+        (6, 0.95)
+    );
+    let mut same = agg;
+    same.distill.replay_iterations = d.distill.replay_iterations;
+    same.distill.beta_decay = d.distill.beta_decay;
+    same.distill.checkpoint_every = d.distill.checkpoint_every;
+    same.distill.total_iterations = d.distill.total_iterations;
+    assert_eq!(format!("{same:?}"), format!("{d:?}"));
 }
 
 fn short_scenario(dir: &std::path::Path, steps: u32) -> PathBuf {
