@@ -343,9 +343,9 @@ fn natural_key(name: &str) -> Vec<(u8, u128, String)> {
     key
 }
 
-/// Reads the PNG frames of a folder (in natural order of their names: `f_2` before
-/// `f_10`) and its `gt.json` if present.
-pub fn read_folder(dir: &Path) -> Result<(Sequence, Option<Vec<Rect>>)> {
+/// The PNG files of a folder in natural order of their names (`f_2` before `f_10`): an
+/// error for a folder that cannot be read or holds none.
+pub fn png_files(dir: &Path) -> Result<Vec<PathBuf>> {
     let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
         .map_err(|e| io_err(dir, e))?
         .filter_map(|e| e.ok().map(|e| e.path()))
@@ -361,6 +361,12 @@ pub fn read_folder(dir: &Path) -> Result<(Sequence, Option<Vec<Rect>>)> {
     if files.is_empty() {
         return Err(io_err(dir, "no PNG frames"));
     }
+    Ok(files)
+}
+
+/// Reads the PNG frames of a folder ([`png_files`]' order) and its `gt.json` if present.
+pub fn read_folder(dir: &Path) -> Result<(Sequence, Option<Vec<Rect>>)> {
+    let files = png_files(dir)?;
     let mut seq = Sequence {
         width: 0,
         height: 0,

@@ -6,8 +6,6 @@
 //! frames, [`TrackingNode::on_tick`] gives the command to repeat at the output's rate,
 //! or a hold when the stream has stopped.
 
-use std::path::PathBuf;
-
 use cam_render::{BBox, CameraConfig, CameraModel, Frame};
 use rl_policy::{Actor, FastNet, Sampling};
 use serde::{Deserialize, Serialize};
@@ -284,14 +282,6 @@ impl TrackingNode {
     /// The configuration.
     pub fn config(&self) -> &NodeConfig {
         &self.config
-    }
-
-    /// The path of the model flown, if the controller is a network.
-    pub fn model_path(&self) -> Option<PathBuf> {
-        match self.config.controller.parse() {
-            Ok(ControllerSpec::Model { path, .. }) => Some(path),
-            _ => None,
-        }
     }
 
     /// The last decision.

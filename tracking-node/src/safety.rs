@@ -26,10 +26,9 @@ pub struct Safety {
     /// Frames in a row without the person before a hold (0: never hold for it).
     pub lost_frames: u32,
     /// Cells of the 64x64 segmentation map (Z > 0, i.e. sigmoid(Z) > 0.5, on the newest
-    /// frame) below which the frame counts as not showing the person. The shipped model
-    /// marks 3-10 cells on frames without the person and a median of 56 (1st percentile
-    /// 8) while it tracks one, never below 12 for more than 3 frames in a row (the
-    /// deployment chapter gives the commands).
+    /// frame) below which the frame counts as not showing the person. While the shipped
+    /// model tracks a person it marks a median of 56 and stays below 12 for at most 3
+    /// frames in a row (the deployment chapter gives the command).
     pub min_target_pixels: u32,
 }
 

@@ -66,6 +66,29 @@ pub fn run(a: &Args) -> anyhow::Result<()> {
         }
     }
     let holds = node.decisions.iter().filter(|d| d.hold.is_some()).count();
+    // The segmentation head's target cells per frame (networks only): what the lost-person
+    // rule's threshold is set against.
+    let mut cells: Vec<u32> = node
+        .decisions
+        .iter()
+        .filter_map(|d| d.target_cells)
+        .collect();
+    if !cells.is_empty() {
+        let min = config.safety.min_target_pixels;
+        let (mut run, mut longest) = (0u32, 0u32);
+        for &c in &cells {
+            run = if c < min { run + 1 } else { 0 };
+            longest = longest.max(run);
+        }
+        cells.sort_unstable();
+        let at = |q: f64| cells[((q * cells.len() as f64) as usize).min(cells.len() - 1)];
+        println!(
+            "target_cells_min={} p1={} median={} longest_run_below_{min}={longest}",
+            cells[0],
+            at(0.01),
+            at(0.5)
+        );
+    }
     let lat = &node.latencies;
     println!(
         "completed={done}/{} frames={} holds={holds} latency_p50_ms={:.3} latency_p99_ms={:.3} latency_max_ms={:.3}",
