@@ -29,7 +29,7 @@ use crate::error::{Error, Result};
 use crate::losses::{dep_channels, motion_in_depth_loss, segmentation_loss, value_loss};
 use crate::metrics::IterationMetrics;
 use crate::optim::{Adam, checked_step};
-use crate::trainer::Trainer;
+use crate::trainer::{Trainer, with_meta};
 use crate::vec_env::VecEnv;
 
 /// Hyperparameters of the distillation. `Default` is this project's recipe (there is no
@@ -224,6 +224,9 @@ pub struct DistillState {
 pub struct DistillTrainer<P: Policy> {
     /// Hyperparameters.
     pub config: DistillConfig,
+    /// Keys written beside the trainer's own in every checkpoint's sidecar `extra` (what the
+    /// caller knows about the run: say, the command scales of its scenario).
+    pub meta: serde_json::Map<String, serde_json::Value>,
     policy: P,
     opt: Adam,
     rng: ChaCha8Rng,
@@ -251,6 +254,7 @@ impl<P: Policy> DistillTrainer<P> {
         let rng = ChaCha8Rng::seed_from_u64(config.seed ^ 0x0d15_7111_u64);
         Ok(Self {
             config,
+            meta: serde_json::Map::new(),
             policy,
             opt,
             rng,
@@ -660,7 +664,10 @@ impl<P: Policy> Trainer for DistillTrainer<P> {
             parameter_count: self.policy.parameter_count(),
             step: self.global_step,
             seed: self.config.seed,
-            extra: serde_json::json!({ "distill": state, "trainer": { "iteration": self.iteration, "wall_s": self.wall_s } }),
+            extra: with_meta(
+                serde_json::json!({ "distill": state, "trainer": { "iteration": self.iteration, "wall_s": self.wall_s } }),
+                &self.meta,
+            ),
             weights_sha256: None,
         };
         Ok(write_tensors(path, &tensors, &sidecar)?)

@@ -64,6 +64,9 @@ pub struct TrainerState {
 pub struct PpoTrainer<P: Policy> {
     /// Hyperparameters.
     pub config: PpoConfig,
+    /// Keys written beside the trainer's own in every checkpoint's sidecar `extra` (what the
+    /// caller knows about the run: say, the command scales of its scenario).
+    pub meta: serde_json::Map<String, serde_json::Value>,
     policy: P,
     opt: Adam,
     rng: ChaCha8Rng,
@@ -99,6 +102,7 @@ impl<P: Policy> PpoTrainer<P> {
         let rng = ChaCha8Rng::seed_from_u64(config.seed ^ 0x005e_ed0f_990a_u64);
         Ok(Self {
             config,
+            meta: serde_json::Map::new(),
             policy,
             opt,
             rng,
@@ -756,9 +760,22 @@ impl<P: Policy> Trainer for PpoTrainer<P> {
             parameter_count: self.policy.parameter_count(),
             step: self.global_step,
             seed: self.config.seed,
-            extra: serde_json::json!({ "trainer": state }),
+            extra: with_meta(serde_json::json!({ "trainer": state }), &self.meta),
             weights_sha256: None,
         };
         Ok(write_tensors(path, &tensors, &sidecar)?)
     }
+}
+
+/// `extra` with the caller's `meta` keys added (the trainer's own keys win).
+pub(crate) fn with_meta(
+    mut extra: serde_json::Value,
+    meta: &serde_json::Map<String, serde_json::Value>,
+) -> serde_json::Value {
+    if let Some(obj) = extra.as_object_mut() {
+        for (k, v) in meta {
+            obj.entry(k.clone()).or_insert_with(|| v.clone());
+        }
+    }
+    extra
 }

@@ -5,6 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use rl_policy::{Actor, FastNet, Sampling};
+use serde::{Deserialize, Serialize};
 use tracking_env::episode::{EpisodeMetrics, run_batched};
 use tracking_env::error::{Error, Result};
 use tracking_env::{ControlInput, HighLevel, Scenario, Sensors};
@@ -14,6 +15,62 @@ pub const DEFAULT_MODEL: &str = "learned";
 
 /// The shipped teacher-student model's name (`models/distilled.safetensors`).
 pub const DISTILLED_MODEL: &str = "distilled";
+
+/// The key of a checkpoint sidecar's `extra` holding the [`CommandScales`] the network's
+/// normalised commands were learned at (written by `tracking-bench train` and `distill`).
+pub const COMMAND_SCALES_KEY: &str = "command_scales";
+
+/// The full-scale commands a normalised action of 1 means (Eq. 21: `V_fb = a_1 C_fb`,
+/// `V_yaw = a_2 C_yaw`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CommandScales {
+    /// Forward speed at `a_1 = 1`, m/s.
+    pub c_fb: f64,
+    /// Yaw rate at `a_2 = 1`, rad/s.
+    pub c_yaw: f64,
+}
+
+impl CommandScales {
+    /// A scenario's scales.
+    pub fn of(scenario: &Scenario) -> Self {
+        Self {
+            c_fb: scenario.c_fb,
+            c_yaw: scenario.c_yaw,
+        }
+    }
+
+    /// The scales recorded in a sidecar's `extra` ([`COMMAND_SCALES_KEY`]); `None` for a
+    /// checkpoint that records none (its actions are fractions of whatever scenario flies
+    /// it), an error for a malformed or non-positive record.
+    pub fn from_sidecar(sidecar: &rl_policy::Sidecar) -> Result<Option<Self>> {
+        let Some(v) = sidecar.extra.get(COMMAND_SCALES_KEY) else {
+            return Ok(None);
+        };
+        let s: Self = serde_json::from_value(v.clone()).map_err(|e| {
+            Error::Config(format!(
+                "the sidecar's `{COMMAND_SCALES_KEY}` is malformed: {e}"
+            ))
+        })?;
+        if !(s.c_fb.is_finite() && s.c_fb > 0.0 && s.c_yaw.is_finite() && s.c_yaw > 0.0) {
+            return Err(Error::Config(format!(
+                "the sidecar's `{COMMAND_SCALES_KEY}` must be positive and finite, got {s:?}"
+            )));
+        }
+        Ok(Some(s))
+    }
+
+    /// Rewrites normalised actions (pairs `[a_fb, a_yaw]`) learned at `self` as fractions of
+    /// `to`, clipped to [-1, 1]: the same physical command where `to` allows it.
+    pub fn convert(&self, to: &Self, actions: &mut [f32]) {
+        let k = [self.c_fb / to.c_fb, self.c_yaw / to.c_yaw];
+        for pair in actions.chunks_mut(2) {
+            for (a, k) in pair.iter_mut().zip(k) {
+                *a = ((*a as f64) * k).clamp(-1.0, 1.0) as f32;
+            }
+        }
+    }
+}
 
 /// Episodes [`evaluate`] flies in lock-step (one network batch per step).
 pub const EVAL_LANES: usize = 32;
@@ -101,27 +158,60 @@ pub fn evaluate(net: &FastNet, scenario: &Scenario, seeds: &[u64]) -> Result<Vec
 }
 
 /// A trained network flying the task: deterministic actions (the Gaussian mean) on the
-/// last three frames.
+/// last three frames. A network that records the command scales it learned at
+/// ([`CommandScales`]) flies another scenario ([`LearnedController::for_scenario`]) with the
+/// same physical commands, clipped to that scenario's limits.
 #[derive(Debug)]
 pub struct LearnedController {
     net: FastNet,
     scratch: Vec<u8>,
+    learned_at: Option<CommandScales>,
+    flies_at: Option<CommandScales>,
 }
 
 impl LearnedController {
-    /// A controller flying `net`.
+    /// A controller flying `net` (its actions taken as fractions of the scenario's scales).
     pub fn new(net: FastNet) -> Self {
         Self {
             net,
             scratch: Vec::new(),
+            learned_at: None,
+            flies_at: None,
         }
     }
 
     /// Loads a checkpoint of either engine (`TrackerNet::load`: a typed error for another
     /// architecture or a damaged file) onto the fast engine, whose frame cache makes each
-    /// step encode only the new frame.
+    /// step encode only the new frame; with the command scales its sidecar records.
     pub fn load(path: &Path) -> Result<Self> {
-        Ok(Self::new(FastNet::load(path)?.0))
+        let (net, sidecar) = FastNet::load(path)?;
+        let learned_at = CommandScales::from_sidecar(&sidecar)
+            .map_err(|e| Error::Config(format!("{}: {e}", path.display())))?;
+        Ok(Self {
+            learned_at,
+            ..Self::new(net)
+        })
+    }
+
+    /// The controller for `scenario`'s command scales: a network that records its own
+    /// scales has its actions converted to that scenario's (the same m/s and rad/s, clipped
+    /// to its limits); one that records none is unchanged.
+    pub fn for_scenario(mut self, scenario: &Scenario) -> Self {
+        self.flies_at = Some(CommandScales::of(scenario));
+        self
+    }
+
+    /// The command scales the network learned at, if its checkpoint records them.
+    pub fn learned_at(&self) -> Option<CommandScales> {
+        self.learned_at
+    }
+
+    fn convert(&self, actions: &mut [f32]) {
+        if let (Some(from), Some(to)) = (self.learned_at, self.flies_at) {
+            if from != to {
+                from.convert(&to, actions);
+            }
+        }
     }
 
     /// The network.
@@ -129,14 +219,29 @@ impl LearnedController {
         &self.net
     }
 
-    /// Actions for a batch of observations ([`act_batch`]).
+    /// Actions for a batch of observations ([`act_batch`]), converted to the scenario's
+    /// scales ([`LearnedController::for_scenario`]).
     pub fn act_batch(&mut self, sensors: &[Sensors<'_>]) -> Result<Vec<f32>> {
-        act_batch(&self.net, sensors, &mut self.scratch)
+        let mut a = act_batch(&self.net, sensors, &mut self.scratch)?;
+        self.convert(&mut a);
+        Ok(a)
     }
 
-    /// [`evaluate`] with this controller's network.
+    /// [`evaluate`] with this controller's network, its actions converted to `scenario`'s
+    /// scales when the checkpoint records its own.
     pub fn evaluate(&self, scenario: &Scenario, seeds: &[u64]) -> Result<Vec<EpisodeMetrics>> {
-        evaluate(&self.net, scenario, seeds)
+        let convert = self
+            .learned_at
+            .filter(|&f| f != CommandScales::of(scenario));
+        let to = CommandScales::of(scenario);
+        let mut scratch = Vec::new();
+        run_batched(scenario, seeds, EVAL_LANES, &mut |s| {
+            let mut a = act_batch(&self.net, s, &mut scratch)?;
+            if let Some(from) = convert {
+                from.convert(&to, &mut a);
+            }
+            Ok(a)
+        })
     }
 }
 

@@ -200,7 +200,7 @@ impl ControllerSpec {
                 scenario,
                 ThreeStageGains::for_scenario(scenario),
             ))),
-            Self::Model { path, .. } => Ok(Box::new(Self::load(path)?)),
+            Self::Model { path, .. } => Ok(Box::new(Self::load(path)?.for_scenario(scenario))),
         }
     }
 

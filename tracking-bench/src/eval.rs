@@ -5,8 +5,8 @@
 use std::path::{Path, PathBuf};
 
 use plotters::prelude::*;
-use rl_policy::FastNet;
 use serde::{Deserialize, Serialize};
+use tracking_baselines::LearnedController;
 
 use tracking_env::episode::EpisodeMetrics;
 use tracking_env::{EndReason, Scenario};
@@ -283,9 +283,9 @@ pub fn score_checkpoint(
     split: Split,
     episodes: usize,
 ) -> Result<(EvalRow, Vec<EpisodeMetrics>)> {
-    let (net, sidecar) = FastNet::load(path)?;
+    let sidecar = rl_policy::checkpoint::read_sidecar(path)?;
     let seeds = split.seeds(scenario, episodes);
-    let eps = evaluate(&net, scenario, &seeds)?;
+    let eps = LearnedController::load(path)?.evaluate(scenario, &seeds)?;
     let (iteration, global_step, wall_s) = training_position(&sidecar);
     Ok((
         EvalRow {

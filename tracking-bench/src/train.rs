@@ -9,6 +9,7 @@ use ppo_aux::{
 use rl_policy::{FastNet, Policy, TrackerNet, TrackerNetConfig};
 use serde::{Deserialize, Serialize};
 
+use tracking_baselines::learned::CommandScales;
 use tracking_env::{ActionMode, Scenario, TrackingEnv, TrackingVecEnv};
 
 use crate::curve::plot_learning_curve;
@@ -61,6 +62,50 @@ pub enum Engine {
     Reference,
 }
 
+/// `num_envs` actors on `threads` threads, actor `i` on entry `i mod (1 + len)` of
+/// `[sc, extras...]` (each extra loaded relative to `base` and passed through `check`).
+fn mixed_env(
+    sc: &Scenario,
+    extras: &[PathBuf],
+    base: Option<&Path>,
+    (num_envs, threads): (usize, usize),
+    check: impl Fn(&Scenario) -> Result<()>,
+) -> Result<TrackingVecEnv> {
+    if extras.is_empty() {
+        return Ok(TrackingVecEnv::new(sc, num_envs, threads)?);
+    }
+    let mut all = vec![sc.clone()];
+    for spec in extras {
+        let extra = Scenario::load(spec, base)?;
+        check(&extra)?;
+        if CommandScales::of(&extra) != CommandScales::of(sc) {
+            return Err(Error::Config(format!(
+                "`{}` flies at c_fb {} m/s, c_yaw {} rad/s and `{}` at {} m/s, {} rad/s: the \
+                 training scenarios must share the command scales (a network's commands are \
+                 fractions of them)",
+                sc.name, sc.c_fb, sc.c_yaw, extra.name, extra.c_fb, extra.c_yaw
+            )));
+        }
+        all.push(extra);
+    }
+    let envs = (0..num_envs)
+        .map(|i| TrackingEnv::new(all[i % all.len()].clone()))
+        .collect::<std::result::Result<Vec<_>, _>>()?;
+    Ok(TrackingVecEnv::from_envs(envs, threads)?)
+}
+
+/// The sidecar keys every checkpoint of a run on `sc` carries: the command scales its
+/// normalised actions were learned at (`extra.command_scales`), which
+/// [`LearnedController`](tracking_baselines::LearnedController) converts to another scenario's.
+fn command_scales_meta(sc: &Scenario) -> serde_json::Map<String, serde_json::Value> {
+    let mut m = serde_json::Map::new();
+    m.insert(
+        tracking_baselines::learned::COMMAND_SCALES_KEY.into(),
+        serde_json::json!({ "c_fb": sc.c_fb, "c_yaw": sc.c_yaw }),
+    );
+    m
+}
+
 fn two() -> usize {
     2
 }
@@ -96,19 +141,13 @@ impl TrainConfig {
     /// The actors' environments: `sc` (the loaded `scenario`) and the extra scenarios,
     /// cyclically.
     pub fn build_env(&self, sc: &Scenario) -> Result<TrackingVecEnv> {
-        if self.extra_scenarios.is_empty() {
-            return TrackingVecEnv::new(sc, self.num_envs, self.threads);
-        }
-        let mut all = vec![sc.clone()];
-        for spec in &self.extra_scenarios {
-            let extra = Scenario::load(spec, self.base_dir.as_deref())?;
-            self.check_scenario(&extra)?;
-            all.push(extra);
-        }
-        let envs = (0..self.num_envs)
-            .map(|i| TrackingEnv::new(all[i % all.len()].clone()))
-            .collect::<Result<Vec<_>>>()?;
-        TrackingVecEnv::from_envs(envs, self.threads)
+        mixed_env(
+            sc,
+            &self.extra_scenarios,
+            self.base_dir.as_deref(),
+            (self.num_envs, self.threads),
+            |extra| self.check_scenario(extra),
+        )
     }
 
     /// Checks that `sc` takes the network's action dimension.
@@ -131,6 +170,10 @@ pub struct DistillRunConfig {
     /// The training scenario: a shipped name (`train`) or a TOML file, relative to this
     /// config file's directory ([`Scenario::load`]).
     pub scenario: PathBuf,
+    /// More training scenarios, as [`TrainConfig::extra_scenarios`]: actor `i` runs entry
+    /// `i mod (1 + len)` of `[scenario, extra_scenarios...]`, each with its own oracle.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub extra_scenarios: Vec<PathBuf>,
     /// Actors.
     #[serde(default = "two")]
     pub num_envs: usize,
@@ -183,13 +226,30 @@ pub fn distill(
             "distillation needs a velocity-mode scenario (the oracle's commands)".into(),
         ));
     }
-    let mut env = TrackingVecEnv::new(&sc, cfg.num_envs, cfg.threads)?;
+    let velocity = |s: &Scenario| {
+        if s.action == ActionMode::Velocity {
+            Ok(())
+        } else {
+            Err(Error::Config(format!(
+                "distillation needs velocity-mode scenarios (the oracle's commands); `{}` is not",
+                s.name
+            )))
+        }
+    };
+    let mut env = mixed_env(
+        &sc,
+        &cfg.extra_scenarios,
+        cfg.base_dir.as_deref(),
+        (cfg.num_envs, cfg.threads),
+        velocity,
+    )?;
     let net = FastNet::new(cfg.network, cfg.distill.seed)?;
     let mut trainer = match resume {
         Some(p) => DistillTrainer::resume(net, p, &cfg.distill)?,
         None => DistillTrainer::new(net, cfg.distill.clone())?,
     };
     trainer.config.total_iterations = cfg.distill.total_iterations;
+    trainer.meta = command_scales_meta(&sc);
     let every = trainer.config.checkpoint_every;
     run_loop(
         &mut trainer,
@@ -328,6 +388,7 @@ pub(crate) fn train_until<P: Policy>(
         None => PpoTrainer::new(net, cfg.ppo.clone())?,
     };
     trainer.config.total_iterations = cfg.ppo.total_iterations;
+    trainer.meta = command_scales_meta(sc);
     let every = trainer.config.checkpoint_every;
     run_loop(
         &mut trainer,

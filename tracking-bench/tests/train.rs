@@ -62,8 +62,13 @@ fn a_short_run_writes_metrics_checkpoints_and_resumes() {
     );
     // The checkpoint flies.
     let sc = tracking_env::Scenario::from_path(&sc_path).unwrap();
-    let mut env = tracking_env::TrackingEnv::new(sc).unwrap();
+    let mut env = tracking_env::TrackingEnv::new(sc.clone()).unwrap();
     let mut ctrl = LearnedController::load(&ppo_aux::run::checkpoint_path(&out, 3)).unwrap();
+    // The checkpoint records the command scales its actions were learned at.
+    assert_eq!(
+        ctrl.learned_at(),
+        Some(tracking_baselines::learned::CommandScales::of(&sc))
+    );
     let m = run_episode(&mut env, &mut ctrl, 0, 1, None).unwrap();
     assert!(m.steps >= 1);
     // Unknown keys in the config are rejected.
@@ -459,4 +464,52 @@ fn a_run_killed_at_random_moments_resumes_to_the_same_weights() {
         .collect();
     assert_eq!(its, (1..=iterations).collect::<Vec<_>>());
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// Distillation mixes scenarios that share the command scales, each actor taught by its
+/// own scenario's oracle, and records the scales in every checkpoint; scenarios with
+/// other scales are refused by name.
+#[test]
+fn distillation_mixes_scenarios_and_records_their_command_scales() {
+    use tracking_bench::train::{DistillRunConfig, distill};
+    let dir = tmp("distill-mixed");
+    let first = short_scenario(&dir, 30);
+    let text = std::fs::read_to_string(&first).unwrap();
+    let second = dir.join("second.toml");
+    std::fs::write(
+        &second,
+        text.replace("name = \"train\"", "name = \"second\"") + "\n[random_props]\nmax_count = 3\n",
+    )
+    .unwrap();
+    let faster = dir.join("faster.toml");
+    std::fs::write(
+        &faster,
+        text.replace("name = \"train\"", "name = \"faster\"\nc_fb = 2.5"),
+    )
+    .unwrap();
+    let write_cfg = |extra: &PathBuf| {
+        let p = dir.join("m.toml");
+        std::fs::write(
+            &p,
+            format!(
+                "scenario = {:?}\nextra_scenarios = [{:?}]\nnum_envs = 2\nthreads = 1\n[distill]\nnum_steps = 8\nminibatch_size = 8\nchunk_len = 8\nupdate_epochs = 1\ncheckpoint_every = 1\ntotal_iterations = 1\nseed = 3\n",
+                first.display().to_string(),
+                extra.display().to_string()
+            ),
+        )
+        .unwrap();
+        DistillRunConfig::from_path(&p).unwrap()
+    };
+    let out = dir.join("ok");
+    distill(&write_cfg(&second), &out, None, false).unwrap();
+    let ctrl = LearnedController::load(&ppo_aux::run::checkpoint_path(&out, 1)).unwrap();
+    let sc = tracking_env::Scenario::from_path(&first).unwrap();
+    assert_eq!(
+        ctrl.learned_at(),
+        Some(tracking_baselines::learned::CommandScales::of(&sc))
+    );
+    let e = distill(&write_cfg(&faster), &dir.join("bad"), None, false)
+        .expect_err("scenarios with other command scales must be refused");
+    assert!(e.to_string().contains("faster"), "{e}");
+    std::fs::remove_dir_all(dir).ok();
 }

@@ -222,7 +222,7 @@ impl Default for Scenario {
 
 /// The scenarios shipped inside the crate (name, TOML text): they load by name from any
 /// working directory, after `cargo install` too.
-pub const SHIPPED: [(&str, &str); 10] = [
+pub const SHIPPED: [(&str, &str); 15] = [
     ("train", include_str!("../scenarios/train.toml")),
     ("eval-25m", include_str!("../scenarios/eval-25m.toml")),
     (
@@ -256,6 +256,26 @@ pub const SHIPPED: [(&str, &str); 10] = [
     (
         "suite-occlusion-light",
         include_str!("../scenarios/suite-occlusion-light.toml"),
+    ),
+    (
+        "realistic-walk",
+        include_str!("../scenarios/realistic-walk.toml"),
+    ),
+    (
+        "realistic-hairpin",
+        include_str!("../scenarios/realistic-hairpin.toml"),
+    ),
+    (
+        "realistic-crowd",
+        include_str!("../scenarios/realistic-crowd.toml"),
+    ),
+    (
+        "realistic-lookalike",
+        include_str!("../scenarios/realistic-lookalike.toml"),
+    ),
+    (
+        "realistic-clutter",
+        include_str!("../scenarios/realistic-clutter.toml"),
     ),
 ];
 

@@ -147,6 +147,11 @@ impl TrackingVecEnv {
             ));
         }
         let scenario = envs[0].scenario().clone();
+        // Each environment's own oracle: scenarios may differ in command scales and gains.
+        let oracles = envs
+            .iter()
+            .map(|e| crate::Oracle::for_scenario(e.scenario()))
+            .collect();
         let shape = |e: &TrackingEnv| {
             let s = e.scenario();
             (s.camera.width, s.camera.height, s.action)
@@ -194,7 +199,7 @@ impl TrackingVecEnv {
             masks: vec![0; n * spec.mask_len()],
             mid: vec![0.0; n * spec.depth_label_len()],
             errors: vec![None; n],
-            oracles: vec![crate::Oracle::for_scenario(scenario); n],
+            oracles,
             slots,
             spec,
         })

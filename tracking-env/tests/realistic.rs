@@ -280,3 +280,32 @@ fn bad_realistic_settings_name_their_key() {
         .to_string();
     assert!(e.contains("effects.noise_std"), "{e}");
 }
+
+#[test]
+fn mixed_environments_each_get_their_own_oracle() {
+    use ppo_aux::VecEnv;
+    // The paper's scales (0.8 m/s, 0.1 rad/s) beside the suite's (2.5 m/s, 1 rad/s): the
+    // same true state asks for the same physical command, so different normalised ones.
+    let paper = shipped("train");
+    let suite = shipped("suite-single");
+    let envs = vec![
+        TrackingEnv::new(paper.clone()).unwrap(),
+        TrackingEnv::new(suite.clone()).unwrap(),
+    ];
+    let mut venv = tracking_env::TrackingVecEnv::from_envs(envs, 1).unwrap();
+    venv.reset(3).unwrap();
+    let mut got = [0.0f32; 4];
+    venv.expert_actions(&mut got).unwrap();
+    let suite_info = venv.envs().nth(1).unwrap().info().clone();
+    let first_scales = Oracle::for_scenario(&paper).act(&suite_info);
+    assert_ne!(
+        &got[2..],
+        &first_scales,
+        "the suite's environment was taught at the first environment's scales"
+    );
+    for (k, sc) in [paper, suite].into_iter().enumerate() {
+        let info = venv.envs().nth(k).unwrap().info().clone();
+        let want = Oracle::for_scenario(&sc).act(&info);
+        assert_eq!(&got[2 * k..2 * k + 2], &want, "environment {k}");
+    }
+}

@@ -10,6 +10,7 @@ use cam_render::{BBox, CameraConfig, CameraModel, Frame};
 use rl_policy::{Actor, FastNet, Sampling};
 use serde::{Deserialize, Serialize};
 use tracking_baselines::ControllerSpec;
+use tracking_baselines::learned::CommandScales;
 use tracking_env::quad_dynamics::math::UnitQuat;
 use tracking_env::{ControlInput, HighLevel, Scenario, Sensors};
 
@@ -140,8 +141,13 @@ pub struct Decision {
 
 /// How the node's controller runs.
 enum Brain {
-    /// A network, with its segmentation head read for the lost-target rule.
-    Network { net: Box<FastNet>, scratch: Vec<u8> },
+    /// A network, with its segmentation head read for the lost-target rule, and the
+    /// command scales its checkpoint records it learned at (converted to the node's).
+    Network {
+        net: Box<FastNet>,
+        scratch: Vec<u8>,
+        learned_at: Option<CommandScales>,
+    },
     /// Any other camera-only controller of the registry.
     Other(Box<dyn HighLevel + Send>),
 }
@@ -272,10 +278,13 @@ impl TrackingNode {
     }
 
     fn network(path: &std::path::Path) -> Result<Brain> {
-        let (net, _) = FastNet::load(path)?;
+        let (net, sidecar) = FastNet::load(path)?;
+        let learned_at = CommandScales::from_sidecar(&sidecar)
+            .map_err(|e| Error::Config(format!("{}: {e}", path.display())))?;
         Ok(Brain::Network {
             net: Box::new(net),
             scratch: Vec::new(),
+            learned_at,
         })
     }
 
@@ -422,7 +431,11 @@ impl TrackingNode {
     fn act(&mut self, restarted: bool) -> std::result::Result<(Vec<f32>, Option<u32>), String> {
         let obs = self.history.observation();
         let out = match &mut self.brain {
-            Brain::Network { net, scratch } => {
+            Brain::Network {
+                net,
+                scratch,
+                learned_at,
+            } => {
                 let n = obs.frames[0].rgb.len();
                 scratch.resize(3 * n, 0);
                 obs.write_rgb(scratch);
@@ -444,7 +457,15 @@ impl TrackingNode {
                     }
                     None => None,
                 };
-                (acted.actions, cells)
+                let mut actions = acted.actions;
+                let here = CommandScales {
+                    c_fb: self.config.c_fb,
+                    c_yaw: self.config.c_yaw,
+                };
+                if let Some(from) = learned_at.filter(|f| *f != here) {
+                    from.convert(&here, &mut actions);
+                }
+                (actions, cells)
             }
             Brain::Other(ctrl) => {
                 let input = ControlInput {
