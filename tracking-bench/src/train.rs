@@ -220,6 +220,23 @@ pub fn distill(
     resume: Option<&Path>,
     progress: bool,
 ) -> Result<Vec<IterationMetrics>> {
+    distill_from(cfg, out, resume, None, progress)
+}
+
+/// [`distill`], optionally starting from the weights of `init` (an earlier stage's
+/// student): its weights and batch-norm statistics, not its optimiser state or counters.
+pub fn distill_from(
+    cfg: &DistillRunConfig,
+    out: &Path,
+    resume: Option<&Path>,
+    init: Option<&Path>,
+    progress: bool,
+) -> Result<Vec<IterationMetrics>> {
+    if resume.is_some() && init.is_some() {
+        return Err(Error::Config(
+            "--resume continues a run, --init starts one: give one of them".into(),
+        ));
+    }
     let sc = Scenario::load(&cfg.scenario, cfg.base_dir.as_deref())?;
     if sc.action != ActionMode::Velocity {
         return Err(Error::Config(
@@ -243,7 +260,10 @@ pub fn distill(
         (cfg.num_envs, cfg.threads),
         velocity,
     )?;
-    let net = FastNet::new(cfg.network, cfg.distill.seed)?;
+    let mut net = FastNet::new(cfg.network, cfg.distill.seed)?;
+    if let Some(p) = init {
+        ppo_aux::distill::load_weights(&mut net, p)?;
+    }
     let mut trainer = match resume {
         Some(p) => DistillTrainer::resume(net, p, &cfg.distill)?,
         None => DistillTrainer::new(net, cfg.distill.clone())?,

@@ -508,6 +508,23 @@ fn distillation_mixes_scenarios_and_records_their_command_scales() {
         ctrl.learned_at(),
         Some(tracking_baselines::learned::CommandScales::of(&sc))
     );
+    // A second stage starts from the first's weights; `--init` with `--resume`, or from a
+    // missing file, is refused.
+    use tracking_bench::train::distill_from;
+    let ckpt = ppo_aux::run::checkpoint_path(&out, 1);
+    let cfg = write_cfg(&second);
+    distill_from(&cfg, &dir.join("stage2"), None, Some(&ckpt), false).unwrap();
+    assert!(distill_from(&cfg, &dir.join("x"), Some(&ckpt), Some(&ckpt), false).is_err());
+    assert!(
+        distill_from(
+            &cfg,
+            &dir.join("y"),
+            None,
+            Some(&dir.join("none.safetensors")),
+            false
+        )
+        .is_err()
+    );
     let e = distill(&write_cfg(&faster), &dir.join("bad"), None, false)
         .expect_err("scenarios with other command scales must be refused");
     assert!(e.to_string().contains("faster"), "{e}");

@@ -15,6 +15,10 @@ pub struct Args {
     /// Continue from this checkpoint.
     #[arg(long)]
     pub resume: Option<PathBuf>,
+    /// Start from this checkpoint's weights (an earlier stage's student; not its optimiser
+    /// state or counters).
+    #[arg(long)]
+    pub init: Option<PathBuf>,
 }
 
 /// Runs the command.
@@ -23,10 +27,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         config,
         out,
         resume,
+        init,
     } = args;
 
     let cfg = tracking_bench::train::DistillRunConfig::from_path(&config)?;
-    let log = tracking_bench::train::distill(&cfg, &out, resume.as_deref(), true)?;
+    let log =
+        tracking_bench::train::distill_from(&cfg, &out, resume.as_deref(), init.as_deref(), true)?;
     if let Some(m) = log.last() {
         println!(
             "iterations={} global_step={} episodic_length={} sps={:.1}",
