@@ -222,7 +222,7 @@ impl Default for Scenario {
 
 /// The scenarios shipped inside the crate (name, TOML text): they load by name from any
 /// working directory, after `cargo install` too.
-pub const SHIPPED: [(&str, &str); 15] = [
+pub const SHIPPED: [(&str, &str); 16] = [
     ("train", include_str!("../scenarios/train.toml")),
     ("eval-25m", include_str!("../scenarios/eval-25m.toml")),
     (
@@ -276,6 +276,10 @@ pub const SHIPPED: [(&str, &str); 15] = [
     (
         "realistic-clutter",
         include_str!("../scenarios/realistic-clutter.toml"),
+    ),
+    (
+        "realistic-paper",
+        include_str!("../scenarios/realistic-paper.toml"),
     ),
 ];
 
