@@ -207,10 +207,10 @@ impl LearnedController {
     }
 
     fn convert(&self, actions: &mut [f32]) {
-        if let (Some(from), Some(to)) = (self.learned_at, self.flies_at) {
-            if from != to {
-                from.convert(&to, actions);
-            }
+        if let (Some(from), Some(to)) = (self.learned_at, self.flies_at)
+            && from != to
+        {
+            from.convert(&to, actions);
         }
     }
 

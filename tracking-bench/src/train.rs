@@ -72,7 +72,7 @@ fn mixed_env(
     check: impl Fn(&Scenario) -> Result<()>,
 ) -> Result<TrackingVecEnv> {
     if extras.is_empty() {
-        return Ok(TrackingVecEnv::new(sc, num_envs, threads)?);
+        return TrackingVecEnv::new(sc, num_envs, threads);
     }
     let mut all = vec![sc.clone()];
     for spec in extras {
@@ -91,7 +91,7 @@ fn mixed_env(
     let envs = (0..num_envs)
         .map(|i| TrackingEnv::new(all[i % all.len()].clone()))
         .collect::<std::result::Result<Vec<_>, _>>()?;
-    Ok(TrackingVecEnv::from_envs(envs, threads)?)
+    TrackingVecEnv::from_envs(envs, threads)
 }
 
 /// The sidecar keys every checkpoint of a run on `sc` carries: the command scales its

@@ -316,6 +316,30 @@ fn the_shipped_models_match_their_configs_and_name_their_seeds() {
         serde_json::from_value(g["extra"]["distill"]["config"].clone()).unwrap();
     assert_eq!(dc, dagger.distill);
     sides.push(g);
+    // The realistic model: stage 3 of DAgger on the realistic family, at the suite's scales.
+    let realistic = tracking_bench::train::DistillRunConfig::from_path(&PathBuf::from(format!(
+        "{root}/models/realistic.toml"
+    )))
+    .unwrap();
+    assert_eq!(
+        std::fs::read(format!("{root}/models/realistic.toml")).unwrap(),
+        std::fs::read(format!(
+            "{root}/tracking-bench/configs/realistic-dagger-stage3.toml"
+        ))
+        .unwrap()
+    );
+    let r = side("realistic");
+    let rc: ppo_aux::DistillConfig =
+        serde_json::from_value(r["extra"]["distill"]["config"].clone()).unwrap();
+    assert_eq!(rc, realistic.distill);
+    let scales: tracking_baselines::learned::CommandScales =
+        serde_json::from_value(r["extra"]["command_scales"].clone()).unwrap();
+    let suite = tracking_env::Scenario::load("suite-single", None).unwrap();
+    assert_eq!(
+        scales,
+        tracking_baselines::learned::CommandScales::of(&suite)
+    );
+    sides.push(r);
     for s in &sides {
         let ev = &s["extra"]["evaluation"];
         for key in ["train/validation", "train/test", "eval-25m/test"] {

@@ -296,7 +296,7 @@ fn mixed_environments_each_get_their_own_oracle() {
     venv.reset(3).unwrap();
     let mut got = [0.0f32; 4];
     venv.expert_actions(&mut got).unwrap();
-    let suite_info = venv.envs().nth(1).unwrap().info().clone();
+    let suite_info = *venv.envs().nth(1).unwrap().info();
     let first_scales = Oracle::for_scenario(&paper).act(&suite_info);
     assert_ne!(
         &got[2..],
@@ -304,7 +304,7 @@ fn mixed_environments_each_get_their_own_oracle() {
         "the suite's environment was taught at the first environment's scales"
     );
     for (k, sc) in [paper, suite].into_iter().enumerate() {
-        let info = venv.envs().nth(k).unwrap().info().clone();
+        let info = *venv.envs().nth(k).unwrap().info();
         let want = Oracle::for_scenario(&sc).act(&info);
         assert_eq!(&got[2 * k..2 * k + 2], &want, "environment {k}");
     }

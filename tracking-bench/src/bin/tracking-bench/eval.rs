@@ -72,6 +72,9 @@ fn eval_command(
                     "completion_ci95": [row.summary.completion_ci.0, row.summary.completion_ci.1],
                     "mean_steps": row.summary.mean_steps,
                     "steps_ci95": row.summary.steps_ci95,
+                    "sr": row.summary.sr_tr_cr.map(|m| m.0),
+                    "tr": row.summary.sr_tr_cr.map(|m| m.1),
+                    "cr": row.summary.sr_tr_cr.map(|m| m.2),
                     "command": format!(
                         "tracking-bench eval --checkpoints {} --scenario {} --split {} --episodes {} --record-in-sidecar",
                         p.display(), scenario.display(), row.split.name(), episodes
