@@ -176,6 +176,16 @@ impl DistillConfig {
                 "must divide num_steps and minibatch_size".into(),
             ));
         }
+        if self.replay_iterations > self.checkpoint_every {
+            return Err(bad(
+                "replay_iterations",
+                format!(
+                    "{} has no effect beyond checkpoint_every ({}): the replay is emptied at \
+                     every checkpoint, so it never holds more rollouts than that",
+                    self.replay_iterations, self.checkpoint_every
+                ),
+            ));
+        }
         Ok(())
     }
 

@@ -83,3 +83,20 @@ proptest! {
         prop_assert!(ev.is_nan() || ev <= 1.0 + 1e-9);
     }
 }
+
+#[test]
+fn a_replay_longer_than_the_checkpoint_interval_is_refused() {
+    let ok = ppo_aux::DistillConfig {
+        replay_iterations: 4,
+        checkpoint_every: 4,
+        ..ppo_aux::DistillConfig::default()
+    };
+    assert!(ok.validate().is_ok());
+    let dead = ppo_aux::DistillConfig {
+        replay_iterations: 6,
+        checkpoint_every: 2,
+        ..ok
+    };
+    let e = dead.validate().expect_err("a replay it can never fill");
+    assert!(e.to_string().contains("replay_iterations"), "{e}");
+}

@@ -139,15 +139,15 @@ fn the_shipped_configs_parse_and_differ_only_where_documented() {
     )))
     .unwrap();
     assert_eq!(d.network.action_dim, 2);
-    // The aggregated route differs from it in the aggregation, beta's decay and the run's
-    // length and checkpoints only.
+    // The faster route differs from it in beta's decay and the run's length and
+    // checkpoints only.
     let agg = tracking_bench::train::DistillRunConfig::from_path(&PathBuf::from(format!(
         "{root}/configs/distill-aggregate.toml"
     )))
     .unwrap();
     assert_eq!(
         (agg.distill.replay_iterations, agg.distill.beta_decay),
-        (6, 0.95)
+        (2, 0.95)
     );
     let mut same = agg;
     same.distill.replay_iterations = d.distill.replay_iterations;
@@ -204,7 +204,7 @@ fn distillation_runs_checkpoints_and_resumes_exactly() {
     let dir = tmp("distill");
     let sc_path = short_scenario(&dir, 40);
     let cfg_text = format!(
-        "scenario = {:?}\nnum_envs = 2\nthreads = 1\n[distill]\nnum_steps = 16\nminibatch_size = 16\nchunk_len = 8\nupdate_epochs = 1\ncheckpoint_every = 1\ntotal_iterations = 2\nseed = 3\n",
+        "scenario = {:?}\nnum_envs = 2\nthreads = 1\n[distill]\nnum_steps = 16\nminibatch_size = 16\nchunk_len = 8\nupdate_epochs = 1\nreplay_iterations = 1\ncheckpoint_every = 1\ntotal_iterations = 2\nseed = 3\n",
         sc_path.display().to_string()
     );
     let cfg_path = dir.join("d.toml");
@@ -516,7 +516,7 @@ fn distillation_mixes_scenarios_and_records_their_command_scales() {
         std::fs::write(
             &p,
             format!(
-                "scenario = {:?}\nextra_scenarios = [{:?}]\nnum_envs = 2\nthreads = 1\n[distill]\nnum_steps = 8\nminibatch_size = 8\nchunk_len = 8\nupdate_epochs = 1\ncheckpoint_every = 1\ntotal_iterations = 1\nseed = 3\n",
+                "scenario = {:?}\nextra_scenarios = [{:?}]\nnum_envs = 2\nthreads = 1\n[distill]\nnum_steps = 8\nminibatch_size = 8\nchunk_len = 8\nupdate_epochs = 1\nreplay_iterations = 1\ncheckpoint_every = 1\ntotal_iterations = 1\nseed = 3\n",
                 first.display().to_string(),
                 extra.display().to_string()
             ),
