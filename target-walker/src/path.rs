@@ -281,12 +281,20 @@ impl HairpinPathConfig {
         Ok(pts)
     }
 
-    /// The farthest any path it draws can get from its start, m.
+    /// The farthest any path it draws can get from its start, m: [`reach_along`]
+    /// (Self::reach_along) plus the legs' sideways offsets and jitter (the spline stays in
+    /// the hull of its control polygon).
     pub fn reach(&self) -> f64 {
-        self.leg_length[1]
-            + 0.5 * self.turn_width
-            + self.lateral_jitter
-            + self.legs as f64 * self.turn_width
+        self.reach_along() + self.lateral_jitter + self.legs as f64 * self.turn_width
+    }
+
+    /// The farthest any path it draws can get along the first leg's direction (either
+    /// way), m: legs alternate direction and differ in length, so each later forward leg
+    /// can gain up to `leg_length[1] - leg_length[0]` on the first; plus half a turn.
+    pub fn reach_along(&self) -> f64 {
+        let [lo, hi] = self.leg_length;
+        let later_forward = self.legs.div_ceil(2).saturating_sub(1) as f64;
+        hi + later_forward * (hi - lo) + 0.5 * self.turn_width
     }
 }
 

@@ -462,3 +462,37 @@ fn bad_hairpin_and_speed_settings_are_errors() {
     assert!(seg(f64::NAN, 1.0).validate().is_err());
     assert!(seg(-0.1, 1.0).validate().is_err());
 }
+
+/// The draw that once walked past the old reach (legs of unequal length: a long first and
+/// third leg around a short second one end farther out than the longest leg).
+#[test]
+fn a_short_middle_leg_stays_within_the_reach() {
+    let cfg = HairpinPathConfig {
+        heading: 0.0,
+        leg_length: [2.0, 2.0 + 4.580561765753064],
+        legs: 3,
+        turn_width: 0.5,
+        ..HairpinPathConfig::default()
+    };
+    let wc = WalkerConfig {
+        path: PathSpec::Hairpin(cfg),
+        speed: SpeedProfile::Constant { speed: 1.2 },
+        ..WalkerConfig::default()
+    };
+    let mut w = Walker::new(wc).unwrap();
+    w.reset(12143505450893665899).unwrap();
+    let mut farthest = 0.0f64;
+    while !w.finished() {
+        w.step(0.05).unwrap();
+        farthest = farthest.max(w.state().position.truncate().length());
+    }
+    assert!(
+        farthest > cfg.leg_length[1],
+        "{farthest}: the draw no longer goes past its longest leg"
+    );
+    assert!(
+        farthest <= cfg.reach(),
+        "{farthest} from the start, reach {}",
+        cfg.reach()
+    );
+}

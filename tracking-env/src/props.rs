@@ -207,9 +207,10 @@ pub(crate) fn reference_line(path: &PathSpec) -> (Vec<DVec2>, f64) {
     match path {
         PathSpec::Hairpin(h) => {
             // Every leg lies along the first one's direction (within its spread), so the
-            // line of the longest leg, widened by the turns and the spread's sweep.
+            // line as far as the legs reach along it, widened by the turns and the spread's
+            // sweep.
             let a = DVec2::from(h.start);
-            let len = h.leg_length[1];
+            let len = h.reach_along();
             (
                 vec![a, a + DVec2::from_angle(h.heading) * len],
                 h.reach() - len + len * h.heading_spread.abs().min(1.5).sin(),
