@@ -281,9 +281,9 @@ impl HairpinPathConfig {
         Ok(pts)
     }
 
-    /// The farthest any path it draws can get from its start, m: [`reach_along`]
-    /// (Self::reach_along) plus the legs' sideways offsets and jitter (the spline stays in
-    /// the hull of its control polygon).
+    /// The farthest any path it draws can get from its start, m:
+    /// [`reach_along`](Self::reach_along) plus the legs' sideways offsets and jitter (the
+    /// spline stays in the hull of its control polygon).
     pub fn reach(&self) -> f64 {
         self.reach_along() + self.lateral_jitter + self.legs as f64 * self.turn_width
     }
