@@ -206,8 +206,10 @@ impl LearnedController {
         self.learned_at
     }
 
-    fn convert(&self, actions: &mut [f32]) {
-        if let (Some(from), Some(to)) = (self.learned_at, self.flies_at)
+    /// Converts `actions` from the scales the network learned at to `to`'s, if it records
+    /// its own and they differ.
+    fn convert_to(&self, to: Option<CommandScales>, actions: &mut [f32]) {
+        if let (Some(from), Some(to)) = (self.learned_at, to)
             && from != to
         {
             from.convert(&to, actions);
@@ -223,23 +225,18 @@ impl LearnedController {
     /// scales ([`LearnedController::for_scenario`]).
     pub fn act_batch(&mut self, sensors: &[Sensors<'_>]) -> Result<Vec<f32>> {
         let mut a = act_batch(&self.net, sensors, &mut self.scratch)?;
-        self.convert(&mut a);
+        self.convert_to(self.flies_at, &mut a);
         Ok(a)
     }
 
     /// [`evaluate`] with this controller's network, its actions converted to `scenario`'s
     /// scales when the checkpoint records its own.
     pub fn evaluate(&self, scenario: &Scenario, seeds: &[u64]) -> Result<Vec<EpisodeMetrics>> {
-        let convert = self
-            .learned_at
-            .filter(|&f| f != CommandScales::of(scenario));
-        let to = CommandScales::of(scenario);
+        let to = Some(CommandScales::of(scenario));
         let mut scratch = Vec::new();
         run_batched(scenario, seeds, EVAL_LANES, &mut |s| {
             let mut a = act_batch(&self.net, s, &mut scratch)?;
-            if let Some(from) = convert {
-                from.convert(&to, &mut a);
-            }
+            self.convert_to(to, &mut a);
             Ok(a)
         })
     }

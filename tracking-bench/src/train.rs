@@ -106,6 +106,16 @@ fn command_scales_meta(sc: &Scenario) -> serde_json::Map<String, serde_json::Val
     m
 }
 
+/// A run either continues (`--resume`) or starts from given weights (`--init`), not both.
+fn one_start(resume: Option<&Path>, init: Option<&Path>) -> Result<()> {
+    if resume.is_some() && init.is_some() {
+        return Err(Error::Config(
+            "--resume continues a run, --init starts one: give one of them".into(),
+        ));
+    }
+    Ok(())
+}
+
 fn two() -> usize {
     2
 }
@@ -232,17 +242,8 @@ pub fn distill_from(
     init: Option<&Path>,
     progress: bool,
 ) -> Result<Vec<IterationMetrics>> {
-    if resume.is_some() && init.is_some() {
-        return Err(Error::Config(
-            "--resume continues a run, --init starts one: give one of them".into(),
-        ));
-    }
+    one_start(resume, init)?;
     let sc = Scenario::load(&cfg.scenario, cfg.base_dir.as_deref())?;
-    if sc.action != ActionMode::Velocity {
-        return Err(Error::Config(
-            "distillation needs a velocity-mode scenario (the oracle's commands)".into(),
-        ));
-    }
     let velocity = |s: &Scenario| {
         if s.action == ActionMode::Velocity {
             Ok(())
@@ -253,6 +254,7 @@ pub fn distill_from(
             )))
         }
     };
+    velocity(&sc)?;
     let mut env = mixed_env(
         &sc,
         &cfg.extra_scenarios,
@@ -346,11 +348,7 @@ pub fn train_from(
     init: Option<&Path>,
     progress: bool,
 ) -> Result<Vec<IterationMetrics>> {
-    if resume.is_some() && init.is_some() {
-        return Err(Error::Config(
-            "--resume continues a run, --init starts one: give one of them".into(),
-        ));
-    }
+    one_start(resume, init)?;
     match cfg.engine {
         Engine::Fast => {
             let mut net = FastNet::new(cfg.network, cfg.ppo.seed)?;
