@@ -190,6 +190,32 @@ fn obs_shuffled(cfg: &TrackerNetConfig, b: usize, seed: u64) -> Tensor {
 }
 
 fn compare_on(cfg: TrackerNetConfig, x: &Tensor, mode: BnMode, share: bool, seed: u64, tag: &str) {
+    let Err(at_x) = gradients_match(cfg, x, mode, share, seed, tag) else {
+        return;
+    };
+    // A draw can put a ReLU's input within rounding of zero, where the two engines, summing
+    // in different orders, land on different sides of the kink and each returns a correct
+    // one-sided gradient (seed 303 of the architecture property: the reference at x gave the
+    // gradient from below, the fast engine the one from above). Off the kink, on both sides,
+    // they must agree; a real error does not go away with a 1e-5 change of the input.
+    for s in [1.0 + 1e-5, 1.0 - 1e-5] {
+        let xs = (x * s).unwrap();
+        if let Err(e) = gradients_match(cfg, &xs, mode, share, seed, tag) {
+            panic!("{at_x}\nand with the input scaled by {s}: {e}");
+        }
+    }
+}
+
+/// Forward outputs and running statistics must match (panics otherwise); the gradients'
+/// mismatches come back as the error.
+fn gradients_match(
+    cfg: TrackerNetConfig,
+    x: &Tensor,
+    mode: BnMode,
+    share: bool,
+    seed: u64,
+    tag: &str,
+) -> std::result::Result<(), String> {
     let state = random_state(&cfg, seed);
     let r = reference(cfg, &state);
     let f = FastNet::from_state(cfg, &state).unwrap();
@@ -255,10 +281,11 @@ fn compare_on(cfg: TrackerNetConfig, x: &Tensor, mode: BnMode, share: bool, seed
             ));
         }
     }
-    assert!(
-        bad.is_empty(),
-        "{tag}: gradients differ (relative): {bad:?}"
-    );
+    if bad.is_empty() {
+        Ok(())
+    } else {
+        Err(format!("{tag}: gradients differ (relative): {bad:?}"))
+    }
 }
 
 /// The draw on which the architecture property once failed (a channel dead over a whole
@@ -280,6 +307,27 @@ fn a_two_channel_architecture_matches_on_the_draw_that_once_tied() {
         init_log_std: 0.0,
     };
     compare_seeded(cfg, 1, false, BnMode::Eval, true, 185);
+}
+
+/// The draw on which the architecture property failed in CI: a ReLU input within rounding
+/// of zero, where each engine returned a different one-sided gradient (off by 4e-3).
+#[test]
+fn an_architecture_on_a_relu_kink_matches_on_both_sides_of_it() {
+    let cfg = TrackerNetConfig {
+        frames: 3,
+        channels: 3,
+        image_size: 36,
+        encoder_channels: 2,
+        attention_hidden: 2,
+        temporal_channels: 1,
+        w_channels: 2,
+        feature_dim: 6,
+        actor_hidden: [5, 4],
+        critic_hidden: 3,
+        action_dim: 1,
+        init_log_std: 0.0,
+    };
+    compare_seeded(cfg, 2, true, BnMode::Eval, true, 303);
 }
 
 #[test]
