@@ -26,6 +26,8 @@ pub struct Controller {
     inner: Box<dyn HighLevel + Send>,
     camera: CameraModel,
     frames: [Frame; 3],
+    /// The newest frame at the episode's step 0 (the template of a network that stacks it).
+    first: Option<Frame>,
     action_dim: usize,
 }
 
@@ -139,10 +141,18 @@ impl Controller {
         } else {
             None
         };
+        // The episode's first frame, as the environment keeps it: the template.
+        if step == 0 || self.first.is_none() {
+            self.first = Some(self.frames[2].clone());
+        }
         let [a, b, c] = &self.frames;
+        let first = self.first.as_ref().unwrap_or(c);
         let input = ControlInput {
             sensors: Sensors {
-                obs: Observation { frames: [a, b, c] },
+                obs: Observation {
+                    frames: [a, b, c],
+                    first,
+                },
                 camera: &self.camera,
                 attitude,
                 altitude,
@@ -173,6 +183,7 @@ impl Controller {
             inner,
             camera,
             frames: [Frame::new(w, h), Frame::new(w, h), Frame::new(w, h)],
+            first: None,
             action_dim: sc.action.dim(),
         })
     }

@@ -8,7 +8,7 @@ use rl_policy::{Actor, FastNet, Sampling};
 use serde::{Deserialize, Serialize};
 use tracking_env::episode::{EpisodeMetrics, run_batched};
 use tracking_env::error::{Error, Result};
-use tracking_env::{ControlInput, HighLevel, Scenario, Sensors};
+use tracking_env::{ControlInput, FrameStack, HighLevel, Scenario, Sensors};
 
 /// The shipped paper-method model's name (`models/learned.safetensors`).
 pub const DEFAULT_MODEL: &str = "learned";
@@ -19,6 +19,23 @@ pub const DISTILLED_MODEL: &str = "distilled";
 /// The key of a checkpoint sidecar's `extra` holding the [`CommandScales`] the network's
 /// normalised commands were learned at (written by `tracking-bench train` and `distill`).
 pub const COMMAND_SCALES_KEY: &str = "command_scales";
+
+/// The key of a checkpoint sidecar's `extra` holding the [`FrameStack`] the network reads
+/// (written by `tracking-bench train` and `distill`; absent means the paper's three frames).
+pub const FRAME_STACK_KEY: &str = "frame_stack";
+
+/// The frame stack a sidecar records ([`FRAME_STACK_KEY`]), the paper's when it records
+/// none; an error for a malformed record.
+pub fn frame_stack_of(sidecar: &rl_policy::Sidecar) -> Result<FrameStack> {
+    match sidecar.extra.get(FRAME_STACK_KEY) {
+        None => Ok(FrameStack::PAPER),
+        Some(v) => serde_json::from_value(v.clone()).map_err(|e| {
+            Error::Config(format!(
+                "the sidecar's `{FRAME_STACK_KEY}` is malformed: {e}"
+            ))
+        }),
+    }
+}
 
 /// The full-scale commands a normalised action of 1 means (Eq. 21: `V_fb = a_1 C_fb`,
 /// `V_yaw = a_2 C_yaw`).
@@ -125,20 +142,21 @@ pub fn shipped_models() -> Vec<String> {
 }
 
 /// The deterministic actions (the Gaussian mean) of `net` for a batch of observations:
-/// their RGB frames packed into `scratch`, one forward pass, `action_dim` values per
-/// observation. The one forward pass of every learned controller, batched or not.
+/// the RGB frames of `stack` packed into `scratch`, one forward pass, `action_dim` values
+/// per observation. The one forward pass of every learned controller, batched or not.
 pub fn act_batch(
     net: &FastNet,
+    stack: FrameStack,
     sensors: &[Sensors<'_>],
     scratch: &mut Vec<u8>,
 ) -> Result<Vec<f32>> {
     let Some(first) = sensors.first() else {
         return Ok(Vec::new());
     };
-    let n = first.obs.frames[0].rgb.len();
-    scratch.resize(sensors.len() * 3 * n, 0);
-    for (s, out) in sensors.iter().zip(scratch.chunks_mut(3 * n)) {
-        s.obs.write_rgb(out);
+    let n = stack.frames() * first.obs.first.rgb.len();
+    scratch.resize(sensors.len() * n, 0);
+    for (s, out) in sensors.iter().zip(scratch.chunks_mut(n)) {
+        s.obs.write_rgb_stacked(stack, out);
     }
     let t = rl_policy::obs_to_tensor(scratch, sensors.len(), net.input_shape(), net.device())?;
     let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
@@ -150,20 +168,26 @@ pub fn act_batch(
 /// frame cache encodes each new frame once). The same episodes as flying each seed alone
 /// with [`LearnedController`], up to float rounding of the batched pass. A failed forward
 /// pass is an error, never a silent hover.
-pub fn evaluate(net: &FastNet, scenario: &Scenario, seeds: &[u64]) -> Result<Vec<EpisodeMetrics>> {
+pub fn evaluate(
+    net: &FastNet,
+    stack: FrameStack,
+    scenario: &Scenario,
+    seeds: &[u64],
+) -> Result<Vec<EpisodeMetrics>> {
     let mut scratch = Vec::new();
     run_batched(scenario, seeds, EVAL_LANES, &mut |s| {
-        act_batch(net, s, &mut scratch)
+        act_batch(net, stack, s, &mut scratch)
     })
 }
 
 /// A trained network flying the task: deterministic actions (the Gaussian mean) on the
-/// last three frames. A network that records the command scales it learned at
+/// frames of its [`FrameStack`] (the last three, by default). A network that records the command scales it learned at
 /// ([`CommandScales`]) flies another scenario ([`LearnedController::for_scenario`]) with the
 /// same physical commands, clipped to that scenario's limits.
 #[derive(Debug)]
 pub struct LearnedController {
     net: FastNet,
+    stack: FrameStack,
     scratch: Vec<u8>,
     learned_at: Option<CommandScales>,
     flies_at: Option<CommandScales>,
@@ -174,6 +198,7 @@ impl LearnedController {
     pub fn new(net: FastNet) -> Self {
         Self {
             net,
+            stack: FrameStack::PAPER,
             scratch: Vec::new(),
             learned_at: None,
             flies_at: None,
@@ -182,15 +207,35 @@ impl LearnedController {
 
     /// Loads a checkpoint of either engine (`TrackerNet::load`: a typed error for another
     /// architecture or a damaged file) onto the fast engine, whose frame cache makes each
-    /// step encode only the new frame; with the command scales its sidecar records.
+    /// step encode only the new frame; with the command scales and the frame stack its
+    /// sidecar records.
     pub fn load(path: &Path) -> Result<Self> {
         let (net, sidecar) = FastNet::load(path)?;
-        let learned_at = CommandScales::from_sidecar(&sidecar)
-            .map_err(|e| Error::Config(format!("{}: {e}", path.display())))?;
-        Ok(Self {
-            learned_at,
-            ..Self::new(net)
-        })
+        let at = |e: Error| Error::Config(format!("{}: {e}", path.display()));
+        let learned_at = CommandScales::from_sidecar(&sidecar).map_err(at)?;
+        let stack = frame_stack_of(&sidecar).map_err(at)?;
+        Self::new(net)
+            .with_frame_stack(stack)
+            .map(|c| Self { learned_at, ..c })
+            .map_err(at)
+    }
+
+    /// The controller feeding its network `stack`'s frames; an error when the network
+    /// reads another number of frames.
+    pub fn with_frame_stack(self, stack: FrameStack) -> Result<Self> {
+        let frames = self.net.config().frames;
+        if frames != stack.frames() {
+            return Err(Error::Config(format!(
+                "the network reads {frames} frames, the frame stack {stack:?} gives {}",
+                stack.frames()
+            )));
+        }
+        Ok(Self { stack, ..self })
+    }
+
+    /// The frames the network is fed.
+    pub fn frame_stack(&self) -> FrameStack {
+        self.stack
     }
 
     /// The controller for `scenario`'s command scales: a network that records its own
@@ -224,7 +269,7 @@ impl LearnedController {
     /// Actions for a batch of observations ([`act_batch`]), converted to the scenario's
     /// scales ([`LearnedController::for_scenario`]).
     pub fn act_batch(&mut self, sensors: &[Sensors<'_>]) -> Result<Vec<f32>> {
-        let mut a = act_batch(&self.net, sensors, &mut self.scratch)?;
+        let mut a = act_batch(&self.net, self.stack, sensors, &mut self.scratch)?;
         self.convert_to(self.flies_at, &mut a);
         Ok(a)
     }
@@ -235,7 +280,7 @@ impl LearnedController {
         let to = Some(CommandScales::of(scenario));
         let mut scratch = Vec::new();
         run_batched(scenario, seeds, EVAL_LANES, &mut |s| {
-            let mut a = act_batch(&self.net, s, &mut scratch)?;
+            let mut a = act_batch(&self.net, self.stack, s, &mut scratch)?;
             self.convert_to(to, &mut a);
             Ok(a)
         })

@@ -636,6 +636,7 @@ mod tests {
         let base = TrainConfig {
             scenario: "x.toml".into(),
             extra_scenarios: Vec::new(),
+            frame_stack: Default::default(),
             num_envs: 8,
             threads: 2,
             ppo: ppo_aux::PpoConfig {

@@ -10,7 +10,7 @@ use rl_policy::{FastNet, Policy, TrackerNet, TrackerNetConfig};
 use serde::{Deserialize, Serialize};
 
 use tracking_baselines::learned::CommandScales;
-use tracking_env::{ActionMode, Scenario, TrackingEnv, TrackingVecEnv};
+use tracking_env::{ActionMode, FrameStack, Scenario, TrackingEnv, TrackingVecEnv};
 
 use crate::curve::plot_learning_curve;
 use crate::error::{Error, Result};
@@ -33,6 +33,11 @@ pub struct TrainConfig {
     /// Threads stepping the actors.
     #[serde(default = "two")]
     pub threads: usize,
+    /// The frames the network reads: the paper's last three, or with
+    /// `frame_stack.template` the episode's first frame before them (then
+    /// `network.frames = 4`).
+    #[serde(default, skip_serializing_if = "is_paper_stack")]
+    pub frame_stack: FrameStack,
     /// PPO's hyperparameters.
     #[serde(default)]
     pub ppo: PpoConfig,
@@ -68,11 +73,11 @@ fn mixed_env(
     sc: &Scenario,
     extras: &[PathBuf],
     base: Option<&Path>,
-    (num_envs, threads): (usize, usize),
+    (num_envs, threads, stack): (usize, usize, FrameStack),
     check: impl Fn(&Scenario) -> Result<()>,
 ) -> Result<TrackingVecEnv> {
     if extras.is_empty() {
-        return TrackingVecEnv::new(sc, num_envs, threads);
+        return Ok(TrackingVecEnv::new(sc, num_envs, threads)?.with_frame_stack(stack));
     }
     let mut all = vec![sc.clone()];
     for spec in extras {
@@ -91,19 +96,44 @@ fn mixed_env(
     let envs = (0..num_envs)
         .map(|i| TrackingEnv::new(all[i % all.len()].clone()))
         .collect::<std::result::Result<Vec<_>, _>>()?;
-    TrackingVecEnv::from_envs(envs, threads)
+    Ok(TrackingVecEnv::from_envs(envs, threads)?.with_frame_stack(stack))
 }
 
 /// The sidecar keys every checkpoint of a run on `sc` carries: the command scales its
 /// normalised actions were learned at (`extra.command_scales`), which
-/// [`LearnedController`](tracking_baselines::LearnedController) converts to another scenario's.
-fn command_scales_meta(sc: &Scenario) -> serde_json::Map<String, serde_json::Value> {
+/// [`LearnedController`](tracking_baselines::LearnedController) converts to another
+/// scenario's, and the frames it reads (`extra.frame_stack`).
+fn run_meta(sc: &Scenario, stack: FrameStack) -> serde_json::Map<String, serde_json::Value> {
     let mut m = serde_json::Map::new();
     m.insert(
         tracking_baselines::learned::COMMAND_SCALES_KEY.into(),
         serde_json::json!({ "c_fb": sc.c_fb, "c_yaw": sc.c_yaw }),
     );
+    m.insert(
+        tracking_baselines::learned::FRAME_STACK_KEY.into(),
+        serde_json::json!(stack),
+    );
     m
+}
+
+fn is_paper_stack(s: &FrameStack) -> bool {
+    *s == FrameStack::PAPER
+}
+
+/// The network must read the frames the stack gives.
+fn check_stack(path: &Path, stack: FrameStack, net: &TrackerNetConfig) -> Result<()> {
+    if net.frames != stack.frames() {
+        return Err(cfg_err(
+            path,
+            format!(
+                "frame_stack gives {} frames (template = {}), network.frames is {}",
+                stack.frames(),
+                stack.template,
+                net.frames
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// A run either continues (`--resume`) or starts from given weights (`--init`), not both.
@@ -135,6 +165,7 @@ impl TrainConfig {
         c.base_dir = path.parent().map(Path::to_path_buf);
         c.ppo.validate()?;
         c.network.validate()?;
+        check_stack(path, c.frame_stack, &c.network)?;
         if c.num_envs == 0 || c.threads == 0 {
             return Err(cfg_err(path, "num_envs and threads must be at least 1"));
         }
@@ -155,7 +186,7 @@ impl TrainConfig {
             sc,
             &self.extra_scenarios,
             self.base_dir.as_deref(),
-            (self.num_envs, self.threads),
+            (self.num_envs, self.threads, self.frame_stack),
             |extra| self.check_scenario(extra),
         )
     }
@@ -190,6 +221,11 @@ pub struct DistillRunConfig {
     /// Threads stepping the actors.
     #[serde(default = "two")]
     pub threads: usize,
+    /// The frames the network reads: the paper's last three, or with
+    /// `frame_stack.template` the episode's first frame before them (then
+    /// `network.frames = 4`).
+    #[serde(default, skip_serializing_if = "is_paper_stack")]
+    pub frame_stack: FrameStack,
     /// The distillation's hyperparameters.
     #[serde(default)]
     pub distill: DistillConfig,
@@ -209,6 +245,7 @@ impl DistillRunConfig {
         c.base_dir = path.parent().map(Path::to_path_buf);
         c.distill.validate()?;
         c.network.validate()?;
+        check_stack(path, c.frame_stack, &c.network)?;
         if c.num_envs == 0 || c.threads == 0 {
             return Err(cfg_err(path, "num_envs and threads must be at least 1"));
         }
@@ -259,7 +296,7 @@ pub fn distill_from(
         &sc,
         &cfg.extra_scenarios,
         cfg.base_dir.as_deref(),
-        (cfg.num_envs, cfg.threads),
+        (cfg.num_envs, cfg.threads, cfg.frame_stack),
         velocity,
     )?;
     let mut net = FastNet::new(cfg.network, cfg.distill.seed)?;
@@ -271,7 +308,7 @@ pub fn distill_from(
         None => DistillTrainer::new(net, cfg.distill.clone())?,
     };
     trainer.config.total_iterations = cfg.distill.total_iterations;
-    trainer.meta = command_scales_meta(&sc);
+    trainer.meta = run_meta(&sc, cfg.frame_stack);
     let every = trainer.config.checkpoint_every;
     run_loop(
         &mut trainer,
@@ -406,7 +443,7 @@ pub(crate) fn train_until<P: Policy>(
         None => PpoTrainer::new(net, cfg.ppo.clone())?,
     };
     trainer.config.total_iterations = cfg.ppo.total_iterations;
-    trainer.meta = command_scales_meta(sc);
+    trainer.meta = run_meta(sc, cfg.frame_stack);
     let every = trainer.config.checkpoint_every;
     run_loop(
         &mut trainer,

@@ -258,7 +258,7 @@ fn batched_evaluation_matches_single_episodes() {
     let model = PathBuf::from(format!("{root}/../models/learned.safetensors"));
     let (net, _) = rl_policy::FastNet::load(&model).unwrap();
     let seeds = [7u64, 8, 9];
-    let batched = tracking_baselines::learned::evaluate(&net, &sc, &seeds).unwrap();
+    let batched = tracking_baselines::learned::evaluate(&net, tracking_env::FrameStack::PAPER, &sc, &seeds).unwrap();
     let mut env = tracking_env::TrackingEnv::new(sc).unwrap();
     for (k, &s) in seeds.iter().enumerate() {
         let mut ctrl = LearnedController::load(&model).unwrap();
@@ -552,5 +552,37 @@ fn distillation_mixes_scenarios_and_records_their_command_scales() {
     let e = distill(&write_cfg(&faster), &dir.join("bad"), None, false)
         .expect_err("scenarios with other command scales must be refused");
     assert!(e.to_string().contains("faster"), "{e}");
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn a_template_stack_trains_records_itself_and_needs_a_four_frame_network() {
+    use tracking_bench::train::{DistillRunConfig, distill};
+    let dir = tmp("distill-template");
+    let sc = short_scenario(&dir, 30);
+    let write_cfg = |frames: usize| {
+        let p = dir.join(format!("t{frames}.toml"));
+        std::fs::write(
+            &p,
+            format!(
+                "scenario = {:?}\nnum_envs = 2\nthreads = 1\n[frame_stack]\ntemplate = true\n[distill]\nnum_steps = 8\nminibatch_size = 8\nchunk_len = 8\nupdate_epochs = 1\nreplay_iterations = 1\ncheckpoint_every = 1\ntotal_iterations = 1\nseed = 3\n[network]\nframes = {frames}\n",
+                sc.display().to_string()
+            ),
+        )
+        .unwrap();
+        p
+    };
+    let e = DistillRunConfig::from_path(&write_cfg(3)).expect_err("3 frames with a template");
+    assert!(e.to_string().contains("frame_stack"), "{e}");
+    let cfg = DistillRunConfig::from_path(&write_cfg(4)).unwrap();
+    assert_eq!(cfg.frame_stack, tracking_env::FrameStack::TEMPLATE);
+    let out = dir.join("ok");
+    distill(&cfg, &out, None, false).unwrap();
+    let ctrl = LearnedController::load(&ppo_aux::run::checkpoint_path(&out, 1)).unwrap();
+    assert_eq!(ctrl.frame_stack(), tracking_env::FrameStack::TEMPLATE);
+    let flown = ctrl
+        .evaluate(&tracking_env::Scenario::from_path(&sc).unwrap(), &[5])
+        .unwrap();
+    assert_eq!(flown.len(), 1);
     std::fs::remove_dir_all(dir).ok();
 }

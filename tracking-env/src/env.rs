@@ -13,6 +13,7 @@ use target_walker::TargetMotion;
 use target_walker::glam::DVec2;
 
 use crate::error::{Error, Result};
+use crate::frame_stack::FrameStack;
 use crate::labels::log_motion_in_depth;
 use crate::parts::{Parts, body_primitives};
 use crate::people::Crowd;
@@ -78,26 +79,45 @@ pub struct StepInfo {
 }
 
 /// The observation: the last three frames, oldest first (the frame after a reset is
-/// repeated).
+/// repeated), and the episode's first frame.
 #[derive(Debug, Clone, Copy)]
 pub struct Observation<'a> {
     /// `[O_{t-2}, O_{t-1}, O_t]`.
     pub frames: [&'a Frame; 3],
+    /// `O_0`, the frame the episode started with, the person to follow in view (the
+    /// template of [`FrameStack::TEMPLATE`]).
+    pub first: &'a Frame,
 }
 
-impl Observation<'_> {
+impl<'a> Observation<'a> {
+    /// The frames of `stack`, oldest first.
+    pub fn stacked(&self, stack: FrameStack) -> impl Iterator<Item = &'a Frame> + use<'a> {
+        let first = stack.template.then_some(self.first);
+        first.into_iter().chain(self.frames)
+    }
+
     /// Writes the three RGB images, oldest first, into `out` (`3 * h * w * 3` bytes).
     pub fn write_rgb(&self, out: &mut [u8]) {
-        let n = self.frames[0].rgb.len();
-        for (k, f) in self.frames.iter().enumerate() {
-            out[k * n..(k + 1) * n].copy_from_slice(&f.rgb);
-        }
+        self.write_rgb_stacked(FrameStack::PAPER, out);
     }
 
     /// Writes the three masks, oldest first.
     pub fn write_masks(&self, out: &mut [u8]) {
-        let n = self.frames[0].mask.len();
-        for (k, f) in self.frames.iter().enumerate() {
+        self.write_masks_stacked(FrameStack::PAPER, out);
+    }
+
+    /// Writes the RGB images of `stack`, oldest first (`stack.frames() * h * w * 3` bytes).
+    pub fn write_rgb_stacked(&self, stack: FrameStack, out: &mut [u8]) {
+        let n = self.first.rgb.len();
+        for (k, f) in self.stacked(stack).enumerate() {
+            out[k * n..(k + 1) * n].copy_from_slice(&f.rgb);
+        }
+    }
+
+    /// Writes the masks of `stack`, oldest first.
+    pub fn write_masks_stacked(&self, stack: FrameStack, out: &mut [u8]) {
+        let n = self.first.mask.len();
+        for (k, f) in self.stacked(stack).enumerate() {
             out[k * n..(k + 1) * n].copy_from_slice(&f.mask);
         }
     }
@@ -157,6 +177,8 @@ pub struct TrackingEnv {
     seed: u64,
     /// Ring of the last three frames; `newest` indexes O_t.
     frames: [Frame; 3],
+    /// The episode's first frame.
+    first: Frame,
     newest: usize,
     step: u32,
     lost_steps: u32,
@@ -233,6 +255,7 @@ impl TrackingEnv {
             walker,
             camera,
             scene,
+            first: frame.clone(),
             frames: [frame.clone(), frame.clone(), frame],
             newest: 0,
             step: 0,
@@ -315,6 +338,7 @@ impl TrackingEnv {
                 &self.frames[(i + 2) % 3],
                 &self.frames[i],
             ],
+            first: &self.first,
         }
     }
 
@@ -372,11 +396,12 @@ impl TrackingEnv {
         self.lost_steps = 0;
         self.done = false;
         self.render_into(self.newest)?;
-        // Repeat the first frame so the observation holds three.
-        let first = self.frames[self.newest].clone();
+        // Repeat the first frame so the observation holds three, and keep it.
+        self.first.clone_from(&self.frames[self.newest]);
+        let first = &self.first;
         for k in 0..3 {
             if k != self.newest {
-                self.frames[k].clone_from(&first);
+                self.frames[k].clone_from(first);
             }
         }
         let (rho, phi) = self.target_polar();

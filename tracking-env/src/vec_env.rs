@@ -4,6 +4,7 @@ use ppo_aux::{EnvError, ObsSpec, VecEnv, VecStep};
 
 use crate::env::{DEPTH_LABEL, StepInfo, TrackingEnv};
 use crate::error::Result;
+use crate::frame_stack::FrameStack;
 use crate::scenario::Scenario;
 
 /// The seed of episode `k` of environment `i` of a batch reset with `seed`: the first
@@ -51,7 +52,7 @@ enum Op {
 
 impl Group<'_> {
     /// Steps (or resets) every environment of the group on the calling thread.
-    fn run(self, op: Op, spec: &ObsSpec, seed: u64) {
+    fn run(self, op: Op, spec: &ObsSpec, stack: FrameStack, seed: u64) {
         let (ol, ml, dl, a) = (
             spec.obs_len(),
             spec.mask_len(),
@@ -76,7 +77,8 @@ impl Group<'_> {
                         self.term[k] = s.terminated;
                         self.trunc[k] = s.truncated;
                         if s.terminated || s.truncated {
-                            s.obs.write_rgb(&mut self.fin[k * ol..(k + 1) * ol]);
+                            s.obs
+                                .write_rgb_stacked(stack, &mut self.fin[k * ol..(k + 1) * ol]);
                             self.final_infos[k] = s.info;
                             slot.episodes += 1;
                             slot.env.reset(episode_seed(seed, i, slot.episodes))?;
@@ -84,8 +86,8 @@ impl Group<'_> {
                     }
                 }
                 let ob = slot.env.observation();
-                ob.write_rgb(o);
-                ob.write_masks(&mut self.masks[k * ml..(k + 1) * ml]);
+                ob.write_rgb_stacked(stack, o);
+                ob.write_masks_stacked(stack, &mut self.masks[k * ml..(k + 1) * ml]);
                 ob.write_log_motion_in_depth(&mut self.mid[k * dl..(k + 1) * dl]);
                 Ok(())
             })();
@@ -104,6 +106,7 @@ pub struct TrackingVecEnv {
     pool: Option<rayon::ThreadPool>,
     threads: usize,
     spec: ObsSpec,
+    stack: FrameStack,
     seed: u64,
     obs: Vec<u8>,
     final_obs: Vec<u8>,
@@ -189,6 +192,7 @@ impl TrackingVecEnv {
         Ok(Self {
             pool,
             threads,
+            stack: FrameStack::PAPER,
             seed: 0,
             obs: vec![0; n * spec.obs_len()],
             final_obs: vec![0; n * spec.obs_len()],
@@ -203,6 +207,24 @@ impl TrackingVecEnv {
             slots,
             spec,
         })
+    }
+
+    /// Observations stacking `stack`'s frames (the paper's three by default): the spec's
+    /// `frames`, the observation and mask buffers follow. Set it before the first reset;
+    /// the buffers hold zeros until then.
+    pub fn with_frame_stack(mut self, stack: FrameStack) -> Self {
+        self.stack = stack;
+        self.spec.frames = stack.frames();
+        let n = self.slots.len();
+        self.obs = vec![0; n * self.spec.obs_len()];
+        self.final_obs = vec![0; n * self.spec.obs_len()];
+        self.masks = vec![0; n * self.spec.mask_len()];
+        self
+    }
+
+    /// The frames each observation stacks.
+    pub fn frame_stack(&self) -> FrameStack {
+        self.stack
     }
 
     /// The environments (for diagnostics and for controllers that read their state).
@@ -253,7 +275,7 @@ impl TrackingVecEnv {
 
     /// Runs `op` over every environment, in groups across the threads.
     fn run(&mut self, op: Op, actions: &[f32]) {
-        let spec = self.spec;
+        let (spec, stack) = (self.spec, self.stack);
         let seed = self.seed;
         let n = self.slots.len();
         let g = n.div_ceil(self.threads);
@@ -312,14 +334,14 @@ impl TrackingVecEnv {
                 },
             );
         match &self.pool {
-            None => groups.for_each(|grp| grp.run(op, &spec, seed)),
+            None => groups.for_each(|grp| grp.run(op, &spec, stack, seed)),
             Some(pool) => pool.in_place_scope(|s| {
                 let first = groups.next();
                 for grp in groups {
-                    s.spawn(move |_| grp.run(op, &spec, seed));
+                    s.spawn(move |_| grp.run(op, &spec, stack, seed));
                 }
                 if let Some(grp) = first {
-                    grp.run(op, &spec, seed);
+                    grp.run(op, &spec, stack, seed);
                 }
             }),
         }

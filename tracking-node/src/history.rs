@@ -1,13 +1,16 @@
 //! [`FrameHistory`]: the last three preprocessed frames, kept the way the simulator keeps
-//! them (at a start, or after a gap, the first frame fills all three).
+//! them (at a start, or after a gap, the first frame fills all three and is kept as the
+//! template).
 
 use cam_render::Frame;
 use tracking_env::Observation;
 
-/// The three frames the network sees, oldest first.
+/// The three frames the network sees, oldest first, and the first since the history
+/// started over.
 #[derive(Debug, Clone)]
 pub struct FrameHistory {
     frames: [Frame; 3],
+    first: Frame,
     newest: usize,
     filled: bool,
 }
@@ -17,6 +20,7 @@ impl FrameHistory {
     pub fn new(width: u32, height: u32) -> Self {
         Self {
             frames: std::array::from_fn(|_| Frame::new(width, height)),
+            first: Frame::new(width, height),
             newest: 2,
             filled: false,
         }
@@ -32,8 +36,9 @@ impl FrameHistory {
         self.filled = false;
     }
 
-    /// Adds `frame` as the newest; into an empty history it goes three times (as the
-    /// environment's first observation). Returns whether the history started over.
+    /// Adds `frame` as the newest; into an empty history it goes three times and becomes
+    /// the template (as the environment's first observation). Returns whether the history
+    /// started over.
     pub fn push(&mut self, frame: &Frame) -> bool {
         if self.filled {
             self.newest = (self.newest + 1) % 3;
@@ -43,6 +48,7 @@ impl FrameHistory {
             for f in &mut self.frames {
                 f.clone_from(frame);
             }
+            self.first.clone_from(frame);
             self.newest = 2;
             self.filled = true;
             true
@@ -63,6 +69,7 @@ impl FrameHistory {
                 &self.frames[(i + 2) % 3],
                 &self.frames[i],
             ],
+            first: &self.first,
         }
     }
 }

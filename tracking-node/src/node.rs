@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 use tracking_baselines::ControllerSpec;
 use tracking_baselines::learned::CommandScales;
 use tracking_env::quad_dynamics::math::UnitQuat;
-use tracking_env::{ControlInput, HighLevel, Scenario, Sensors};
+use tracking_env::{ControlInput, FrameStack, HighLevel, Scenario, Sensors};
 
 use crate::error::{Error, Result};
 use crate::history::FrameHistory;
@@ -147,6 +147,7 @@ enum Brain {
         net: Box<FastNet>,
         scratch: Vec<u8>,
         learned_at: Option<CommandScales>,
+        stack: FrameStack,
     },
     /// Any other camera-only controller of the registry.
     Other(Box<dyn HighLevel + Send>),
@@ -279,12 +280,22 @@ impl TrackingNode {
 
     fn network(path: &std::path::Path) -> Result<Brain> {
         let (net, sidecar) = FastNet::load(path)?;
-        let learned_at = CommandScales::from_sidecar(&sidecar)
-            .map_err(|e| Error::Config(format!("{}: {e}", path.display())))?;
+        let at = |e| Error::Config(format!("{}: {e}", path.display()));
+        let learned_at = CommandScales::from_sidecar(&sidecar).map_err(at)?;
+        let stack = tracking_baselines::learned::frame_stack_of(&sidecar).map_err(at)?;
+        if net.config().frames != stack.frames() {
+            return Err(Error::Config(format!(
+                "{}: the network reads {} frames, its frame stack {stack:?} gives {}",
+                path.display(),
+                net.config().frames,
+                stack.frames()
+            )));
+        }
         Ok(Brain::Network {
             net: Box::new(net),
             scratch: Vec::new(),
             learned_at,
+            stack,
         })
     }
 
@@ -435,10 +446,10 @@ impl TrackingNode {
                 net,
                 scratch,
                 learned_at,
+                stack,
             } => {
-                let n = obs.frames[0].rgb.len();
-                scratch.resize(3 * n, 0);
-                obs.write_rgb(scratch);
+                scratch.resize(stack.frames() * obs.first.rgb.len(), 0);
+                obs.write_rgb_stacked(*stack, scratch);
                 let t = rl_policy::obs_to_tensor(scratch, 1, net.input_shape(), net.device())
                     .map_err(|e| e.to_string())?;
                 let mut rng = <rand::rngs::StdRng as rand::SeedableRng>::seed_from_u64(0);

@@ -1,0 +1,72 @@
+//! A network's frame stack travels with its checkpoint: a four-frame network flies on the
+//! episode's first frame and the last three; a stack that does not fit the network, or a
+//! malformed record, is an error.
+
+use rl_policy::{FastNet, TrackerNetConfig};
+use tracking_baselines::LearnedController;
+use tracking_baselines::learned::{FRAME_STACK_KEY, frame_stack_of};
+use tracking_env::{FrameStack, Scenario};
+
+fn sidecar(extra: serde_json::Value) -> rl_policy::Sidecar {
+    rl_policy::Sidecar {
+        format: rl_policy::checkpoint::FORMAT.into(),
+        architecture: serde_json::Value::Null,
+        parameter_count: 0,
+        step: 0,
+        seed: 0,
+        extra,
+        weights_sha256: None,
+    }
+}
+
+#[test]
+fn sidecars_record_a_stack_or_the_papers_and_bad_records_are_errors() {
+    assert_eq!(
+        frame_stack_of(&sidecar(serde_json::json!({}))).unwrap(),
+        FrameStack::PAPER
+    );
+    assert_eq!(
+        frame_stack_of(&sidecar(
+            serde_json::json!({ FRAME_STACK_KEY: { "template": true } })
+        ))
+        .unwrap(),
+        FrameStack::TEMPLATE
+    );
+    for bad in [
+        serde_json::json!({ FRAME_STACK_KEY: { "template": 1 } }),
+        serde_json::json!({ FRAME_STACK_KEY: { "frames": 5 } }),
+        serde_json::json!({ FRAME_STACK_KEY: "template" }),
+    ] {
+        let e = frame_stack_of(&sidecar(bad.clone())).expect_err(&format!("{bad}"));
+        assert!(e.to_string().contains(FRAME_STACK_KEY), "{e}");
+    }
+}
+
+#[test]
+fn a_four_frame_network_flies_with_the_template_and_only_with_it() {
+    let cfg = TrackerNetConfig {
+        frames: 4,
+        ..TrackerNetConfig::default()
+    };
+    let sc = Scenario {
+        step_limit: 30,
+        ..Scenario::default()
+    };
+    let e = LearnedController::new(FastNet::new(cfg, 1).unwrap())
+        .with_frame_stack(FrameStack::PAPER)
+        .expect_err("three frames into a four-frame network");
+    assert!(e.to_string().contains("4 frames"), "{e}");
+    // Without a stack the controller feeds three frames: a typed error, not a panic.
+    assert!(
+        LearnedController::new(FastNet::new(cfg, 1).unwrap())
+            .evaluate(&sc, &[1])
+            .is_err()
+    );
+    let ctrl = LearnedController::new(FastNet::new(cfg, 1).unwrap())
+        .with_frame_stack(FrameStack::TEMPLATE)
+        .unwrap();
+    assert_eq!(ctrl.frame_stack(), FrameStack::TEMPLATE);
+    let eps = ctrl.evaluate(&sc, &[1, 2]).unwrap();
+    assert_eq!(eps.len(), 2);
+    assert!(eps.iter().all(|m| m.steps > 0));
+}
