@@ -260,6 +260,23 @@ fn main() -> Result<()> {
     println!(
         "train_unshared_samples_per_s={train_plain:.1} (independent observations) train_samples_per_s={train_shared:.1} (runs of {chunk_len} steps) minibatch={train_batch}"
     );
+    // The same rates as arithmetic (direct-convolution FLOPs, `Flops`): against the
+    // machine's FMA peak (`examples/fma_peak.rs`).
+    let fl = cfg.flops();
+    let f = cfg.frames as f64;
+    let shared = (chunk_len as f64 + f - 1.0) / chunk_len as f64;
+    let gf = |rate: f64, flops: f64| rate * flops / 1e9;
+    println!(
+        "gflops: rollout {:.1} ({:.1} MFLOP/obs, 1 new frame) uncached {:.1} ({:.1} MFLOP/obs); train {:.1} ({:.1} MFLOP/sample, {shared:.3} frames) unshared {:.1} ({:.1} MFLOP/sample)",
+        gf(rollout_cached, fl.forward(1.0)),
+        fl.forward(1.0) / 1e6,
+        gf(rollout_plain, fl.forward(f)),
+        fl.forward(f) / 1e6,
+        gf(train_shared, fl.training(shared)),
+        fl.training(shared) / 1e6,
+        gf(train_plain, fl.training(f)),
+        fl.training(f) / 1e6,
+    );
 
     // (a, c, d) against torch.compile, for the last line.
     let mut compiled: Option<(f64, f64, f64)> = None;

@@ -829,3 +829,50 @@ fn the_same_seed_gives_the_same_updates_bit_for_bit() {
     );
     assert_eq!(sa, sb);
 }
+
+/// A four-frame network on template stacks (each stream's first frame, then its last
+/// three, as `FrameStack::TEMPLATE` feeds it): the rollout cache holds the template
+/// across calls and gives the uncached actions.
+#[test]
+fn the_rollout_cache_gives_the_uncached_result_on_template_stacks() {
+    let cfg = TrackerNetConfig {
+        frames: 4,
+        ..TrackerNetConfig::default()
+    };
+    let state = random_state(&cfg, 7);
+    let cached = FastNet::from_state(cfg, &state).unwrap();
+    let plain = FastNet::from_state(cfg, &state).unwrap();
+    plain.set_options(FastOptions {
+        cache_frames: false,
+        ..FastOptions::default()
+    });
+    let mut rng = ChaCha8Rng::seed_from_u64(8);
+    let n = cfg.channels * cfg.image_size * cfg.image_size;
+    let streams = 3;
+    let frames: Vec<Vec<Vec<f32>>> = (0..streams)
+        .map(|_| {
+            (0..12)
+                .map(|_| (0..n).map(|_| rng.random::<f32>()).collect())
+                .collect()
+        })
+        .collect();
+    for t in 0..8 {
+        let mut v = Vec::new();
+        for s in &frames {
+            v.extend_from_slice(&s[0]);
+            for k in 0..3 {
+                v.extend_from_slice(&s[t + k]);
+            }
+        }
+        let x = Tensor::from_vec(v, (streams, 4, cfg.channels, 64, 64), &Device::Cpu).unwrap();
+        let got = cached.forward(&x, BnMode::Eval).unwrap();
+        let want = plain.forward(&x, BnMode::Eval).unwrap();
+        for (name, a, b) in [
+            ("mean", &got.mean, &want.mean),
+            ("z", got.z.as_ref().unwrap(), want.z.as_ref().unwrap()),
+        ] {
+            let e = rel(&vals(a), &vals(b), 1e-3);
+            assert!(e < 1e-5, "call {t}: {name} differs by {e:e}");
+        }
+    }
+}

@@ -258,7 +258,9 @@ fn batched_evaluation_matches_single_episodes() {
     let model = PathBuf::from(format!("{root}/../models/learned.safetensors"));
     let (net, _) = rl_policy::FastNet::load(&model).unwrap();
     let seeds = [7u64, 8, 9];
-    let batched = tracking_baselines::learned::evaluate(&net, tracking_env::FrameStack::PAPER, &sc, &seeds).unwrap();
+    let batched =
+        tracking_baselines::learned::evaluate(&net, tracking_env::FrameStack::PAPER, &sc, &seeds)
+            .unwrap();
     let mut env = tracking_env::TrackingEnv::new(sc).unwrap();
     for (k, &s) in seeds.iter().enumerate() {
         let mut ctrl = LearnedController::load(&model).unwrap();
