@@ -1,6 +1,7 @@
 # Draws validation.png from s4/, s5/, s6/ (matplotlib; run from the repository root):
 # completion on 30 validation episodes of `train` against the training's wall-clock, for
-# `tracking-bench/configs/mastery-ck2.toml`, seeds 4, 5 and 6.
+# `tracking-bench/configs/mastery-ck2.toml`, seeds 4, 5 and 6 (seed 5 resumed from iteration 44 to
+# 70 with a CI run beside it: its wall-clock from there on is inflated).
 import csv, matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
