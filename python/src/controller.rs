@@ -142,11 +142,16 @@ impl Controller {
             None
         };
         // The episode's first frame, as the environment keeps it: the template.
-        if step == 0 || self.first.is_none() {
-            self.first = Some(self.frames[2].clone());
-        }
+        let first = match &mut self.first {
+            Some(f) => {
+                if step == 0 {
+                    f.clone_from(&self.frames[2]);
+                }
+                f
+            }
+            none => none.insert(self.frames[2].clone()),
+        };
         let [a, b, c] = &self.frames;
-        let first = self.first.as_ref().unwrap_or(c);
         let input = ControlInput {
             sensors: Sensors {
                 obs: Observation {

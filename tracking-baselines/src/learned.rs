@@ -223,13 +223,7 @@ impl LearnedController {
     /// The controller feeding its network `stack`'s frames; an error when the network
     /// reads another number of frames.
     pub fn with_frame_stack(self, stack: FrameStack) -> Result<Self> {
-        let frames = self.net.config().frames;
-        if frames != stack.frames() {
-            return Err(Error::Config(format!(
-                "the network reads {frames} frames, the frame stack {stack:?} gives {}",
-                stack.frames()
-            )));
-        }
+        stack.check_frames(self.net.config().frames)?;
         Ok(Self { stack, ..self })
     }
 

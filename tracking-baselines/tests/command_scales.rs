@@ -4,17 +4,8 @@
 use proptest::prelude::*;
 use tracking_baselines::learned::{COMMAND_SCALES_KEY, CommandScales};
 
-fn sidecar(extra: serde_json::Value) -> rl_policy::Sidecar {
-    rl_policy::Sidecar {
-        format: rl_policy::checkpoint::FORMAT.into(),
-        architecture: serde_json::Value::Null,
-        parameter_count: 0,
-        step: 0,
-        seed: 0,
-        extra,
-        weights_sha256: None,
-    }
-}
+mod common;
+use common::sidecar;
 
 proptest! {
     #[test]

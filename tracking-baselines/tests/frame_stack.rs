@@ -7,17 +7,8 @@ use tracking_baselines::LearnedController;
 use tracking_baselines::learned::{FRAME_STACK_KEY, frame_stack_of};
 use tracking_env::{FrameStack, Scenario};
 
-fn sidecar(extra: serde_json::Value) -> rl_policy::Sidecar {
-    rl_policy::Sidecar {
-        format: rl_policy::checkpoint::FORMAT.into(),
-        architecture: serde_json::Value::Null,
-        parameter_count: 0,
-        step: 0,
-        seed: 0,
-        extra,
-        weights_sha256: None,
-    }
-}
+mod common;
+use common::sidecar;
 
 #[test]
 fn sidecars_record_a_stack_or_the_papers_and_bad_records_are_errors() {

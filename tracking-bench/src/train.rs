@@ -122,18 +122,9 @@ fn is_paper_stack(s: &FrameStack) -> bool {
 
 /// The network must read the frames the stack gives.
 fn check_stack(path: &Path, stack: FrameStack, net: &TrackerNetConfig) -> Result<()> {
-    if net.frames != stack.frames() {
-        return Err(cfg_err(
-            path,
-            format!(
-                "frame_stack gives {} frames (template = {}), network.frames is {}",
-                stack.frames(),
-                stack.template,
-                net.frames
-            ),
-        ));
-    }
-    Ok(())
+    stack
+        .check_frames(net.frames)
+        .map_err(|e| cfg_err(path, format!("frame_stack and network.frames: {e}")))
 }
 
 /// A run either continues (`--resume`) or starts from given weights (`--init`), not both.

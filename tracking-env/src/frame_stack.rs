@@ -2,6 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::error::{Error, Result};
+
 /// Which frames a network's input stacks, oldest first: the paper's last three frames, or
 /// the episode's first frame before them as a template of the person to follow (the way a
 /// user picks a person on a screen). Every [`crate::Observation`] carries both; the stack
@@ -24,5 +26,17 @@ impl FrameStack {
     /// Frames in the stack: 3, or 4 with the template.
     pub fn frames(&self) -> usize {
         3 + usize::from(self.template)
+    }
+
+    /// Checks that a network reading `frames` frames per observation takes this stack.
+    pub fn check_frames(&self, frames: usize) -> Result<()> {
+        if frames == self.frames() {
+            Ok(())
+        } else {
+            Err(Error::Config(format!(
+                "the network reads {frames} frames, the frame stack {self:?} gives {}",
+                self.frames()
+            )))
+        }
     }
 }

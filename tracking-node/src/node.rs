@@ -283,14 +283,7 @@ impl TrackingNode {
         let at = |e| Error::Config(format!("{}: {e}", path.display()));
         let learned_at = CommandScales::from_sidecar(&sidecar).map_err(at)?;
         let stack = tracking_baselines::learned::frame_stack_of(&sidecar).map_err(at)?;
-        if net.config().frames != stack.frames() {
-            return Err(Error::Config(format!(
-                "{}: the network reads {} frames, its frame stack {stack:?} gives {}",
-                path.display(),
-                net.config().frames,
-                stack.frames()
-            )));
-        }
+        stack.check_frames(net.config().frames).map_err(at)?;
         Ok(Brain::Network {
             net: Box::new(net),
             scratch: Vec::new(),
