@@ -8,7 +8,9 @@
 //!
 //! - batch-1 inference: one 3-frame observation, nothing cached (every frame encoded), and
 //!   again with the rollout cache (one new frame per call), on rayon's pool (as many
-//!   threads as the PyTorch bench's `--threads`: the ratio's figure) and on one core;
+//!   threads as the PyTorch bench's `--threads`: the ratio's figure, with the engine's
+//!   default `LoneSample::Auto`), again there with each of the two ways it picks from
+//!   fixed (`Split`, `Inline`), and on one core;
 //! - rollout inference: `--envs` streams stepped together, one new frame each per step,
 //!   on rayon's pool (all cores), with and without the cache;
 //! - the training step: forward + backward + Adam on the stand-in loss of the PyTorch
@@ -181,10 +183,13 @@ fn main() -> Result<()> {
             got: e.to_string(),
         })?;
     // Batch-1 inference on rayon's pool (the threads PyTorch is given), then on one core.
-    let b1 = || -> Result<(f64, f64)> {
+    // `lone`: FastOptions::lone_sample (`Auto` by default, the ratio's figure); the fixed
+    // ways are timed on rayon's pool too.
+    let b1 = |lone: LoneSample| -> Result<(f64, f64)> {
         net.set_options(FastOptions {
             share_frames: true,
             cache_frames: false,
+            lone_sample: lone,
             ..FastOptions::default()
         });
         let x = BenchBatch::random(&net.to_reference()?, 1, 1, &Device::Cpu)?.obs;
@@ -199,7 +204,10 @@ fn main() -> Result<()> {
             }
             t1.push(t.elapsed().as_secs_f64() / 100.0);
         }
-        net.set_options(FastOptions::default());
+        net.set_options(FastOptions {
+            lone_sample: lone,
+            ..FastOptions::default()
+        });
         let mut s = Streams::new(&cfg, 1, 2);
         let xs: Vec<Tensor> = (0..100).map(|_| s.next(&cfg)).collect::<Result<_>>()?;
         let mut t2 = Vec::new();
@@ -210,13 +218,19 @@ fn main() -> Result<()> {
             }
             t2.push(t.elapsed().as_secs_f64() / xs.len() as f64);
         }
+        net.set_options(FastOptions::default());
         Ok((1e3 * median(t1), 1e3 * median(t2)))
     };
-    let (infer_b1_ms, infer_b1_cached_ms) = b1()?;
-    let (infer_b1_1core_ms, infer_b1_1core_cached_ms) = one.install(b1)?;
+    let (infer_b1_ms, infer_b1_cached_ms) = b1(LoneSample::Auto)?;
+    let (split_ms, split_cached_ms) = b1(LoneSample::Split)?;
+    let (inline_ms, inline_cached_ms) = b1(LoneSample::Inline)?;
+    let (infer_b1_1core_ms, infer_b1_1core_cached_ms) = one.install(|| b1(LoneSample::Auto))?;
     println!(
-        "infer_b1_ms={infer_b1_ms:.3} infer_b1_cached_ms={infer_b1_cached_ms:.3} ({} threads) infer_b1_1core_ms={infer_b1_1core_ms:.3} infer_b1_1core_cached_ms={infer_b1_1core_cached_ms:.3} (all 3 frames encoded; cached: one new frame per call)",
+        "infer_b1_ms={infer_b1_ms:.3} infer_b1_cached_ms={infer_b1_cached_ms:.3} ({} threads, lone_sample auto) infer_b1_1core_ms={infer_b1_1core_ms:.3} infer_b1_1core_cached_ms={infer_b1_1core_cached_ms:.3} (all 3 frames encoded; cached: one new frame per call)",
         rayon::current_num_threads()
+    );
+    println!(
+        "lone_sample: split {split_ms:.3} ms ({split_cached_ms:.3} cached), inline {inline_ms:.3} ms ({inline_cached_ms:.3} cached)"
     );
 
     // Rollout inference: envs streams, stochastic actions.

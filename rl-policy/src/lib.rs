@@ -39,7 +39,7 @@ pub use candle_core::{DType, Device, Tensor, Var};
 pub use checkpoint::Sidecar;
 pub use config::TrackerNetConfig;
 pub use error::{Error, Result};
-pub use fast::{FastNet, FastOptions};
+pub use fast::{FastNet, FastOptions, LoneSample};
 pub use flops::Flops;
 pub use layers::{Conv2d, Linear};
 pub use net::{NetOutput, TrackerNet};

@@ -330,7 +330,9 @@ fn kept_preactivations_change_no_bit_of_a_training_step() {
 #[test]
 fn batch_one_matches_the_reference_and_one_thread_bit_for_bit() {
     compare(TrackerNetConfig::default(), 1, false, BnMode::Eval, true);
-    // On two threads a lone sample's convolutions are split by rows: the same sums.
+    // On two threads a lone sample's encoder runs in halves and its convolutions in bands
+    // of rows (`Split`), or everything on the calling thread (`Inline`), or whichever the
+    // tuner picks (`Auto`, both within its first calls): the same sums every way.
     let cfg = TrackerNetConfig::default();
     let f = FastNet::from_state(cfg, &random_state(&cfg, 31)).unwrap();
     let x = obs(&cfg, 1, false, 32);
@@ -342,18 +344,29 @@ fn batch_one_matches_the_reference_and_one_thread_bit_for_bit() {
         .num_threads(1)
         .build()
         .unwrap();
-    let a = many.install(|| f.forward(&x, BnMode::Eval)).unwrap();
     let b = one.install(|| f.forward(&x, BnMode::Eval)).unwrap();
-    for (name, u, v) in [
-        ("mean", &a.mean, &b.mean),
-        ("value", &a.value, &b.value),
-        ("w", a.w.as_ref().unwrap(), b.w.as_ref().unwrap()),
-    ] {
-        let (u, v) = (vals(u), vals(v));
-        assert!(
-            u.iter().zip(&v).all(|(p, q)| p.to_bits() == q.to_bits()),
-            "{name} differs between one and two threads"
-        );
+    let ways = [LoneSample::Split, LoneSample::Inline];
+    for lone in ways.into_iter().chain([LoneSample::Auto; 4]) {
+        f.set_options(FastOptions {
+            lone_sample: lone,
+            ..FastOptions::default()
+        });
+        let a = many.install(|| f.forward(&x, BnMode::Eval)).unwrap();
+        let c = f.forward(&x, BnMode::Eval).unwrap();
+        for (a, on) in [(a, "a two-thread pool"), (c, "the calling thread")] {
+            for (name, u, v) in [
+                ("mean", &a.mean, &b.mean),
+                ("value", &a.value, &b.value),
+                ("z", a.z.as_ref().unwrap(), b.z.as_ref().unwrap()),
+                ("w", a.w.as_ref().unwrap(), b.w.as_ref().unwrap()),
+            ] {
+                let (u, v) = (vals(u), vals(v));
+                assert!(
+                    u.iter().zip(&v).all(|(p, q)| p.to_bits() == q.to_bits()),
+                    "{name} differs between one thread and {on} ({lone:?})"
+                );
+            }
+        }
     }
 }
 

@@ -124,6 +124,8 @@ pub(super) struct Engine {
     /// Conv4a's and Conv4b's weights as the kernels want them, with the weights they were
     /// made from: reused while those are unchanged (every call of a rollout).
     pub(super) conv4: Mutex<Option<Conv4Weights>>,
+    /// Times of a lone sample's two ways of running ([`super::LoneSample::Auto`]).
+    pub(super) lone: Mutex<lone::LoneTuner>,
 }
 
 /// Conv4a's weights folded over the difference stack and transposed, Conv4b's transposed,
@@ -253,6 +255,7 @@ impl Engine {
             cache: Mutex::new(FrameCache::default()),
             options: Mutex::new(FastOptions::default()),
             conv4: Mutex::new(None),
+            lone: Mutex::new(lone::LoneTuner::default()),
         }
     }
 
@@ -332,8 +335,14 @@ impl Engine {
         }
     }
 
-    /// The temporal part's weights; `spectral` adds Conv4b's in the frequency domain.
-    pub(super) fn tparams<'a>(&self, flat: &'a [f32], spectral: bool) -> TParams<'a> {
+    /// The temporal part's weights; `spectral` adds Conv4b's in the frequency domain;
+    /// `split_lone` lets a lone sample's convolutions run in two bands on two threads.
+    pub(super) fn tparams<'a>(
+        &self,
+        flat: &'a [f32],
+        spectral: bool,
+        split_lone: bool,
+    ) -> TParams<'a> {
         let g = |n: &str| &flat[self.layout.r(n)];
         let (raw4a, raw4b) = (g("conv4a.weight"), g("conv4b.weight"));
         let mut conv4 = lock(&self.conv4);
@@ -360,6 +369,7 @@ impl Engine {
         }
         let w4b_hat = if spectral { c.w4b_hat.clone() } else { None };
         TParams {
+            split_lone,
             w4a_eff: c.w4a_eff.clone(),
             w4a_t: c.w4a_t.clone(),
             b4a: g("conv4a.bias"),

@@ -20,35 +20,39 @@ pub(super) struct Frames {
 /// Groups the batch's frames when `share` is on, the distinct frames in order of first
 /// occurrence: frame k of a sample that is frame k + 1 of the one before (consecutive
 /// steps) or frame k - 1 of its own stack (a reset stack repeats its first frame) is found
-/// by a direct compare. With `hash`, every other frame is hashed (on the pool), which
-/// gives the distinct frames' hashes (the rollout cache's keys) and, when sharing, groups
-/// samples anywhere in a shuffled minibatch by their common frames, every hash hit
-/// confirmed bit for bit. Without sharing, every frame is its own.
+/// by a direct compare. With `hash`, every other frame is hashed (on the pool, or in order
+/// on the calling thread with `seq`), which gives the distinct frames' hashes (the rollout
+/// cache's keys) and, when sharing, groups samples anywhere in a shuffled minibatch by
+/// their common frames, every hash hit confirmed bit for bit. Without sharing, every frame
+/// is its own.
 pub(super) fn dedupe(
     obs: &[f32],
     (b, f, per_frame): (usize, usize, usize),
     share: bool,
     hash: bool,
+    seq: bool,
 ) -> Frames {
     let frame = |i: usize| &obs[i * per_frame..(i + 1) * per_frame];
     let same = |i: usize, j: usize| same_bits(frame(i), frame(j));
     let n = b * f;
     // Per frame: the earlier frame it equals by a direct compare, else its hash.
-    let found: Vec<(Option<usize>, u64)> = (0..n)
-        .into_par_iter()
-        .map(|i| {
-            let (s, k) = (i / f, i % f);
-            let last = (share && s > 0 && k + 1 < f).then(|| i - f + 1);
-            let own = (share && k > 0).then(|| i - 1);
-            let prev = [last, own].into_iter().flatten().find(|&j| same(i, j));
-            let h = if hash && prev.is_none() {
-                frame_hash(frame(i))
-            } else {
-                0
-            };
-            (prev, h)
-        })
-        .collect();
+    let look = |i: usize| {
+        let (s, k) = (i / f, i % f);
+        let last = (share && s > 0 && k + 1 < f).then(|| i - f + 1);
+        let own = (share && k > 0).then(|| i - 1);
+        let prev = [last, own].into_iter().flatten().find(|&j| same(i, j));
+        let h = if hash && prev.is_none() {
+            frame_hash(frame(i))
+        } else {
+            0
+        };
+        (prev, h)
+    };
+    let found: Vec<(Option<usize>, u64)> = if seq {
+        (0..n).map(look).collect()
+    } else {
+        (0..n).into_par_iter().map(look).collect()
+    };
     let mut out = Frames {
         unique: Vec::with_capacity(n),
         occ: Vec::with_capacity(n),
@@ -102,7 +106,7 @@ mod tests {
 
     fn check(obs: &[f32], (b, f, n): (usize, usize, usize), by: (bool, bool), distinct: usize) {
         let (share, by_content) = by;
-        let fr = dedupe(obs, (b, f, n), share, by_content);
+        let fr = dedupe(obs, (b, f, n), share, by_content, false);
         for (u, &h) in fr.hash.iter().enumerate() {
             assert_eq!(h, super::frame_hash(&obs[fr.unique[u] * n..][..n]));
         }

@@ -34,6 +34,8 @@ mod simd;
 pub use simd::{portable_kernels, set_portable_kernels};
 mod engine;
 mod frames;
+mod lone;
+pub use lone::LoneSample;
 mod op;
 mod spatial;
 mod spectral;
@@ -41,6 +43,7 @@ mod temporal;
 
 use std::collections::{BTreeMap, HashMap};
 use std::sync::{Arc, Mutex, MutexGuard};
+use std::time::Instant;
 
 use candle_core::{CpuStorage, CustomOp2, DType, Device, Layout, Shape, Storage, Tensor, Var};
 use rayon::prelude::*;
@@ -55,6 +58,7 @@ use crate::policy::{Actor, Policy};
 use engine::{Engine, FrameCache, frame_hash, lock, same_bits};
 use frames::{Frames, dedupe};
 pub use layout::{ParamLayout, ParamSlot};
+use lone::LoneRun;
 pub(crate) use op::cpu_f32;
 use op::{EncodeOp, HeadOp};
 pub(crate) use spatial::fast_exp;
@@ -189,6 +193,10 @@ pub struct FastOptions {
     /// convolution up to rounding (within 1e-5 of its scale). Off, evaluation runs the
     /// direct convolution of training mode.
     pub spectral_conv4b: bool,
+    /// In evaluation mode, how a lone sample (batch-1 inference) uses rayon's threads:
+    /// split over them, on the calling thread, or whichever of the two is faster on this
+    /// machine now (timed; the default). The outputs are the same bit for bit either way.
+    pub lone_sample: LoneSample,
 }
 
 impl Default for FastOptions {
@@ -198,6 +206,7 @@ impl Default for FastOptions {
             cache_frames: true,
             keep_preactivations_mb: 768,
             spectral_conv4b: true,
+            lone_sample: LoneSample::Auto,
         }
     }
 }
@@ -338,11 +347,23 @@ impl Actor for FastNet {
             });
         }
         let obs = obs.to_dtype(DType::F32)?.contiguous()?;
+        let options = *lock(&self.engine.options);
+        let eval = mode == BnMode::Eval;
+        // A lone sample in evaluation mode runs split or inline (module `lone`); training
+        // mode splits it as the forward pass always did.
+        let tune = eval && b == 1 && options.lone_sample == LoneSample::Auto;
+        let lone = match options.lone_sample {
+            LoneSample::Inline if eval => LoneRun::Inline,
+            LoneSample::Auto if tune => lock(&self.engine.lone).pick(),
+            _ => LoneRun::Split,
+        };
+        let start = tune.then(Instant::now);
         let z = obs.apply_op2(
             self.flat.as_tensor(),
             EncodeOp {
                 engine: self.engine.clone(),
                 mode,
+                lone,
                 saved: Mutex::new(None),
             },
         )?;
@@ -350,10 +371,14 @@ impl Actor for FastNet {
             self.flat.as_tensor(),
             HeadOp {
                 engine: self.engine.clone(),
-                spectral: mode == BnMode::Eval && lock(&self.engine.options).spectral_conv4b,
+                spectral: eval && options.spectral_conv4b,
+                lone,
                 saved: Mutex::new(None),
             },
         )?;
+        if let Some(start) = start {
+            lock(&self.engine.lone).record(lone, start.elapsed().as_secs_f64());
+        }
         let mut o = 0;
         let mut take = |n: usize| -> Result<Tensor> {
             let t = out.narrow(1, o, n)?;

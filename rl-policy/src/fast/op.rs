@@ -31,6 +31,8 @@ pub(super) struct HeadSaved {
 pub(super) struct EncodeOp {
     pub(super) engine: Arc<Engine>,
     pub(super) mode: BnMode,
+    /// How a lone sample runs (see [`inline`]).
+    pub(super) lone: LoneRun,
     pub(super) saved: Mutex<Option<EncSaved>>,
 }
 
@@ -40,7 +42,32 @@ pub(super) struct HeadOp {
     pub(super) engine: Arc<Engine>,
     /// Conv4b in the frequency domain (evaluation mode; see [`FastOptions`]).
     pub(super) spectral: bool,
+    /// How a lone sample runs (see [`inline`]).
+    pub(super) lone: LoneRun,
     pub(super) saved: Mutex<Option<HeadSaved>>,
+}
+
+/// Whether a forward pass of `b` samples runs on the calling thread, every loop in order,
+/// instead of on rayon's pool: a lone sample picked to run inline. Each call on the pool
+/// from outside it is a hand-over to a pool thread and back (about 20 us on the 2-core
+/// machines measured), a tenth of a batch-1 pass's time.
+fn inline(lone: LoneRun, b: usize) -> bool {
+    lone == LoneRun::Inline && b == 1
+}
+
+/// `f(i, chunk)` on every `n`-value chunk of `s`, on the pool or, `seq`, in order on the
+/// calling thread.
+fn each_chunk<T: Send>(
+    seq: bool,
+    s: &mut [T],
+    n: usize,
+    f: impl Fn(usize, &mut [T]) + Send + Sync,
+) {
+    if seq {
+        s.chunks_mut(n).enumerate().for_each(|(i, c)| f(i, c));
+    } else {
+        s.par_chunks_mut(n).enumerate().for_each(|(i, c)| f(i, c));
+    }
 }
 
 pub(crate) fn cpu_f32<'a>(
@@ -97,7 +124,14 @@ impl Drop for EncodeOp {
 
 impl EncodeOp {
     /// Z of every frame of every sample, `b x f x hw`.
-    pub(super) fn run_forward(&self, obs: &[f32], flat: &[f32]) -> candle_core::Result<Vec<f32>> {
+    /// Z of every sample's frames (`b x f x hw`); `seq`: every loop in order on the calling
+    /// thread (see [`inline`]).
+    pub(super) fn run_forward(
+        &self,
+        obs: &[f32],
+        flat: &[f32],
+        seq: bool,
+    ) -> candle_core::Result<Vec<f32>> {
         let e = &*self.engine;
         let d = &e.d;
         let per_frame = d.ci * d.hw;
@@ -116,6 +150,7 @@ impl EncodeOp {
             (b, d.f, per_frame),
             options.share_frames,
             train || use_cache,
+            seq,
         );
         let nu = frames.unique.len();
         let frame = |u: usize| &obs[frames.unique[u] * per_frame..][..per_frame];
@@ -219,15 +254,18 @@ impl EncodeOp {
             }
             hashes = std::mem::take(&mut frames.hash);
             let cache = &*cache;
-            z.par_chunks_mut(d.hw)
-                .zip(slot.par_iter_mut())
-                .enumerate()
-                .for_each(|(u, (zu, hit))| {
-                    *hit = cache.find(hashes[u], frame(u));
-                    if let Some(j) = *hit {
-                        zu.copy_from_slice(&cache.z[j * d.hw..(j + 1) * d.hw]);
-                    }
-                });
+            let find = |u: usize| cache.find(hashes[u], frame(u));
+            slot = if seq {
+                (0..nu).map(find).collect()
+            } else {
+                (0..nu).into_par_iter().map(find).collect()
+            };
+            let slot = &slot;
+            each_chunk(seq, &mut z, d.hw, |u, zu| {
+                if let Some(j) = slot[u] {
+                    zu.copy_from_slice(&cache.z[j * d.hw..(j + 1) * d.hw]);
+                }
+            });
         }
         // The frames the cache did not hold, in chunks of fewer frames when there are few, or
         // each in two halves when they would not fill the cores evenly, so a batch-1 call
@@ -247,7 +285,7 @@ impl EncodeOp {
             }
             e.give_back(w);
         };
-        let threads = rayon::current_num_threads();
+        let threads = if seq { 1 } else { rayon::current_num_threads() };
         if threads > 1 && todo.len() < 2 * threads && !todo.len().is_multiple_of(threads) {
             let mut ws: Vec<_> = todo.iter().map(|_| e.worker()).collect();
             let mut jobs: Vec<spatial::FrameJob<'_>> = todo
@@ -266,12 +304,10 @@ impl EncodeOp {
             spatial::forward_halves(d, &enc, &mut jobs);
             drop(jobs);
             ws.into_iter().for_each(|w| e.give_back(w));
-        } else if todo.len() == 1 {
+        } else if todo.len() == 1 || seq {
             encode(&mut todo);
         } else {
-            let fc = FRAME_CHUNK
-                .min(todo.len().div_ceil(rayon::current_num_threads()))
-                .max(1);
+            let fc = FRAME_CHUNK.min(todo.len().div_ceil(threads)).max(1);
             todo.par_chunks_mut(fc).for_each(encode);
         }
         drop(todo);
@@ -292,17 +328,21 @@ impl EncodeOp {
             "one distinct frame per (sample, frame)"
         );
         let mut out: Vec<f32> = Vec::with_capacity(n_out);
-        out.spare_capacity_mut()[..n_out]
-            .par_chunks_mut(d.hw)
-            .zip(frames.occ.par_iter())
-            .for_each(|(dst, &u)| {
+        let occ = &frames.occ;
+        each_chunk(
+            seq,
+            &mut out.spare_capacity_mut()[..n_out],
+            d.hw,
+            |i, dst| {
+                let u = occ[i];
                 let src = &z[u * d.hw..(u + 1) * d.hw];
                 // SAFETY: `dst` and `src` are `d.hw` values each and cannot overlap (`dst` is
                 // the new vector's spare capacity).
                 unsafe {
                     std::ptr::copy_nonoverlapping(src.as_ptr(), dst.as_mut_ptr().cast(), d.hw)
                 };
-            });
+            },
+        );
         // SAFETY: the chunks above, one per (sample, frame) (`frames.occ` has `b * f`
         // entries), wrote all `n_out` values.
         unsafe { out.set_len(n_out) };
@@ -433,7 +473,12 @@ impl EncodeOp {
 impl HeadOp {
     /// `[mean, value, W]` of every sample (`b x (a + 1 + flat_w)`) from its frames' Z
     /// (`b x f x hw`).
-    pub(super) fn run_forward(&self, zs: &[f32], flat: &[f32]) -> candle_core::Result<Vec<f32>> {
+    pub(super) fn run_forward(
+        &self,
+        zs: &[f32],
+        flat: &[f32],
+        seq: bool,
+    ) -> candle_core::Result<Vec<f32>> {
         let e = &*self.engine;
         let d = &e.d;
         let per_obs = d.f * d.hw;
@@ -448,24 +493,27 @@ impl HeadOp {
         // The temporal encoder and the heads.
         // The forward pass writes every activation.
         let mut acts = TActs::with(d, b, &mut |n| e.take_dirty(n));
-        let tp = e.tparams(flat, self.spectral);
+        let tp = e.tparams(flat, self.spectral, self.lone == LoneRun::Split);
         {
             let zref = temporal::ZSrc { z: zs };
             let per = forward_chunk(b);
-            split_acts(&mut acts, d, per)
-                .into_par_iter()
-                .enumerate()
-                .for_each(|(ci, mut chunk)| {
-                    let mut w = e.worker();
-                    let s0 = ci * per;
-                    let count = per.min(b - s0);
-                    temporal::forward(d, &tp, zref, s0, count, &mut chunk, &mut w.tp);
-                    e.give_back(w);
-                });
+            let run = |(ci, mut chunk): (usize, TActsChunk<'_>)| {
+                let mut w = e.worker();
+                let s0 = ci * per;
+                let count = per.min(b - s0);
+                temporal::forward(d, &tp, zref, s0, count, &mut chunk, &mut w.tp);
+                e.give_back(w);
+            };
+            let chunks = split_acts(&mut acts, d, per);
+            if seq {
+                chunks.into_iter().enumerate().for_each(run);
+            } else {
+                chunks.into_par_iter().enumerate().for_each(run);
+            }
         }
         let ow = d.head_width();
         let mut out = vec![0f32; b * ow];
-        out.par_chunks_mut(ow).enumerate().for_each(|(s, row)| {
+        each_chunk(seq, &mut out, ow, |s, row| {
             row[..d.a].copy_from_slice(&acts.mean[s * d.a..(s + 1) * d.a]);
             row[d.a] = acts.value[s];
             row[d.a + 1..].copy_from_slice(&acts.w[s * d.flat_w..(s + 1) * d.flat_w]);
@@ -503,7 +551,7 @@ impl HeadOp {
             gv[s] = row[d.a];
             gw[s * d.flat_w..(s + 1) * d.flat_w].copy_from_slice(&row[d.a + 1..]);
         }
-        let tp = e.tparams(flat, false);
+        let tp = e.tparams(flat, false, false);
         let zref = temporal::ZSrc { z };
         let na = d.tc * d.n4a * d.n4a;
         let mut dz_samples = vec![0f32; b * d.f * d.hw];
@@ -578,9 +626,15 @@ impl CustomOp2 for EncodeOp {
         let obs = cpu_f32(s1, l1, "fast net: observations")?;
         let flat = cpu_f32(s2, l2, "fast net: parameters")?;
         // On one of the pool's threads as a whole: one hand-over per call instead of one
-        // per parallel loop (a loop over one item then runs inline).
-        let out = rayon::scope(|_| self.run_forward(obs, flat))?;
+        // per parallel loop (a loop over one item then runs inline); a lone sample on the
+        // calling thread, with none.
         let d = &self.engine.d;
+        let b = obs.len() / (d.f * d.ci * d.hw);
+        let out = if inline(self.lone, b) {
+            self.run_forward(obs, flat, true)?
+        } else {
+            rayon::scope(|_| self.run_forward(obs, flat, false))?
+        };
         let b = out.len() / (d.f * d.hw);
         Ok((CpuStorage::F32(out), Shape::from((b, d.f, d.side, d.side))))
     }
@@ -620,7 +674,12 @@ impl CustomOp2 for HeadOp {
     ) -> candle_core::Result<(CpuStorage, Shape)> {
         let zs = cpu_f32(s1, l1, "fast net: Z")?;
         let flat = cpu_f32(s2, l2, "fast net: parameters")?;
-        let out = rayon::scope(|_| self.run_forward(zs, flat))?;
+        let b = zs.len() / (self.engine.d.f * self.engine.d.hw);
+        let out = if inline(self.lone, b) {
+            self.run_forward(zs, flat, true)?
+        } else {
+            rayon::scope(|_| self.run_forward(zs, flat, false))?
+        };
         let b = out.len() / self.engine.d.head_width();
         Ok((
             CpuStorage::F32(out),

@@ -30,6 +30,8 @@ dispatch! {
 
 /// The temporal encoder's and heads' weights: views into the flat parameter vector.
 pub(crate) struct TParams<'a> {
+    /// A lone sample's two convolutions split by rows over two threads.
+    pub split_lone: bool,
     /// Conv4a's weights folded over the difference stack (see [`fold_conv4a`]).
     pub w4a_eff: Arc<Vec<f32>>,
     /// The same folded weights transposed, `(f k k) x tc`, for [`rows::fwd_t`].
@@ -537,9 +539,9 @@ fn forward_imp(
 ) {
     let na = d.n4a * d.n4a;
     let k2 = d.k * d.k;
-    // A lone sample (batch-1 inference) has its two convolutions split by rows over two
-    // threads; each output is the same sum either way.
-    let split = count == 1 && rayon::current_num_threads() > 1;
+    // A lone sample (batch-1 inference) may have its two convolutions split by rows over
+    // two threads; each output is the same sum either way.
+    let split = p.split_lone && count == 1 && rayon::current_num_threads() > 1;
     // Conv4b in the frequency domain (where `tparams` made its spectrum) for the whole
     // chunk at once, after every Conv4a.
     let spectrum = p.w4b_hat.as_deref();
