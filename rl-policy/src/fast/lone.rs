@@ -3,10 +3,13 @@
 //! One observation is little work for two cores: split over them (each frame's encoder in
 //! two halves, the temporal convolutions in two bands of rows) it waits on hand-overs
 //! between threads, on the calling thread it waits on none but uses one core. Which is
-//! faster depends on the machine and on its state: measured on two 2-core machines, the
-//! split ran 0.47-0.56 ms where one thread ran 0.71 ms on one of them (and 0.64-1.03 ms in
-//! a few runs), and lost to one thread in every run on the other. The outputs are the
-//! same bit for bit either way, so [`LoneSample::Auto`] times both and keeps the faster.
+//! faster depends on the machine and on how it is called: on one 2-core VM, calls back to
+//! back ran 0.47-0.56 ms split against 0.71 ms on one thread, but only after 50-100 split
+//! calls in a row (the first ones, the other core idle before, ran 0.8-1.2 ms), and on
+//! another the split lost to one thread in every run. A controller called at 20 Hz never
+//! has the other core warm. The outputs are the same bit for bit either way, so
+//! [`LoneSample::Auto`] times each way in the caller's own pattern of calls, until its
+//! times stop falling, and keeps the faster.
 
 use serde::{Deserialize, Serialize};
 
@@ -14,8 +17,9 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum LoneSample {
-    /// Time both ways on the first 16 calls, keep the faster, and time the other again for
-    /// 8 calls after every 256 (the machine's state changes).
+    /// Time each way until its times settle (16 to 160 calls), keep the faster, and time
+    /// the other again after 256 calls, then after twice as many each time it is still
+    /// the slower (the machine's state changes).
     #[default]
     Auto,
     /// Split over rayon's threads.
@@ -47,93 +51,138 @@ impl LoneRun {
     }
 }
 
-/// Calls a way runs after the tuner switches to it before they are timed: the split is
-/// fast only once the pool's threads are awake, which they are not after calls that ran
-/// inline, so a lone call of it would be timed at its worst.
-const SETTLE: u32 = 24;
-/// Timed calls kept per way; a way's figure is their median.
-const KEPT: usize = 8;
-/// Calls of the faster way between two timings of the other (each `SETTLE + KEPT` calls).
-const PROBE_EVERY: u64 = 256;
+/// A way is timed until the median of its last `WINDOW` calls is no lower than 97% of the
+/// `WINDOW` before (it has settled), or for `MAX_PHASE` calls.
+const WINDOW: usize = 8;
+const MAX_PHASE: usize = 160;
+/// Calls of the faster way before the other is timed again; doubled (up to `MAX_INTERVAL`)
+/// each time it is still the slower. The faster way's own figure follows its last
+/// `WINDOW` calls once it has run `MAX_PHASE` in a row; a figure above the other's starts
+/// a timing of the other at once.
+const BASE_INTERVAL: u64 = 256;
+const MAX_INTERVAL: u64 = 16_384;
 
-/// Picks a lone sample's way from the times of the latest settled calls of each.
+fn median(t: &[f64]) -> f64 {
+    let mut t = t.to_vec();
+    t.sort_by(f64::total_cmp);
+    t[t.len() / 2]
+}
+
+/// Picks a lone sample's way from each way's settled times.
 #[derive(Debug)]
 pub(super) struct LoneTuner {
     way: LoneRun,
+    /// Whether `way` is being timed (the first phases, or a probe of the slower way).
+    timing: bool,
+    /// The times of `way` since the tuner switched to it (all of a timing phase; the last
+    /// `WINDOW` while it runs as the faster).
+    times: Vec<f64>,
     /// Calls of `way` since the tuner switched to it.
-    in_way: u32,
-    /// Calls since the other way was last timed.
+    in_way: usize,
+    /// Each way's figure (`LoneRun::slot`): the median of its last `WINDOW` settled times.
+    figure: [Option<f64>; 2],
+    /// Calls of the faster way since the other was last timed, and the calls before the
+    /// next timing.
     since_probe: u64,
-    /// The latest settled times of each way (`LoneRun::slot`), seconds.
-    times: [Vec<f64>; 2],
+    interval: u64,
 }
 
 impl Default for LoneTuner {
     fn default() -> Self {
         Self {
             way: LoneRun::Inline,
+            timing: true,
+            times: Vec::new(),
             in_way: 0,
+            figure: [None, None],
             since_probe: 0,
-            times: [Vec::new(), Vec::new()],
+            interval: BASE_INTERVAL,
         }
     }
 }
 
 impl LoneTuner {
-    /// A way's figure: the median of its kept times, once it has them all.
-    fn figure(&self, way: LoneRun) -> Option<f64> {
-        let t = &self.times[way.slot()];
-        (t.len() == KEPT).then(|| {
-            let mut t = t.clone();
-            t.sort_by(f64::total_cmp);
-            t[KEPT / 2]
-        })
+    fn switch(&mut self, to: LoneRun, timing: bool) {
+        self.way = to;
+        self.timing = timing;
+        self.times.clear();
+        self.in_way = 0;
+    }
+
+    /// Whether the current timing phase has its figure.
+    fn settled(&self) -> bool {
+        let n = self.times.len();
+        n >= MAX_PHASE
+            || (n >= 2 * WINDOW
+                && median(&self.times[n - WINDOW..])
+                    >= 0.97 * median(&self.times[n - 2 * WINDOW..n - WINDOW]))
     }
 
     /// The way the next call runs.
     pub(super) fn pick(&mut self) -> LoneRun {
-        let timed = self.in_way >= SETTLE + KEPT as u32;
-        let next = match (self.figure(LoneRun::Inline), self.figure(LoneRun::Split)) {
-            (Some(inline), Some(split)) => {
-                let best = if split < inline {
-                    LoneRun::Split
-                } else {
-                    LoneRun::Inline
-                };
-                self.since_probe += 1;
-                if self.way != best && !timed {
-                    // Timing the slower way: finish its calls.
-                    self.way
-                } else if self.way == best && self.since_probe > PROBE_EVERY {
-                    self.since_probe = 0;
-                    best.other()
-                } else {
-                    best
-                }
-            }
-            // Warming up: each way in turn until both have their times.
-            _ if timed => self.way.other(),
-            _ => self.way,
-        };
-        if next != self.way {
-            self.way = next;
-            self.in_way = 0;
-        }
+        let way = self.next();
         self.in_way += 1;
-        next
+        way
     }
 
-    /// Records how long a call run `run` took; the first calls after a switch are not
-    /// kept.
+    fn next(&mut self) -> LoneRun {
+        if self.timing {
+            if !self.settled() {
+                return self.way;
+            }
+            let n = self.times.len();
+            self.figure[self.way.slot()] = Some(median(&self.times[n - WINDOW..]));
+            let Some(other) = self.figure[self.way.other().slot()] else {
+                // The first phase: now the other way.
+                self.switch(self.way.other(), true);
+                return self.way;
+            };
+            let mine = self.figure[self.way.slot()].unwrap_or(f64::INFINITY);
+            let probed = self.figure.iter().all(Option::is_some) && self.since_probe > 0;
+            let best = if mine < other {
+                self.way
+            } else {
+                self.way.other()
+            };
+            // A probe that found the slower way still slower waits twice as long next time.
+            self.interval = if probed && best != self.way {
+                (2 * self.interval).min(MAX_INTERVAL)
+            } else {
+                BASE_INTERVAL
+            };
+            self.since_probe = 0;
+            self.switch(best, false);
+            return best;
+        }
+        self.since_probe += 1;
+        let slower = self.figure[self.way.other().slot()];
+        let mine = self.figure[self.way.slot()];
+        // Only a figure of settled calls (`MAX_PHASE` after the switch) counts: the first
+        // calls after a probe run cold.
+        let overtaken =
+            self.in_way >= MAX_PHASE && matches!((mine, slower), (Some(m), Some(o)) if m > o);
+        if self.since_probe >= self.interval || overtaken {
+            self.since_probe = self.since_probe.max(1);
+            self.switch(self.way.other(), true);
+        }
+        self.way
+    }
+
+    /// Records how long a call run `run` took.
     pub(super) fn record(&mut self, run: LoneRun, secs: f64) {
-        if run != self.way || self.in_way <= SETTLE {
+        if run != self.way {
             return;
         }
-        let t = &mut self.times[run.slot()];
-        if t.len() == KEPT {
-            t.remove(0);
+        self.times.push(secs);
+        if !self.timing {
+            // The faster way's figure follows its last `WINDOW` calls.
+            if self.times.len() > WINDOW {
+                self.times.remove(0);
+            }
+            if self.times.len() == WINDOW && self.in_way >= MAX_PHASE {
+                self.figure[run.slot()] = Some(median(&self.times));
+            }
         }
-        t.push(secs);
     }
 }
 
@@ -141,19 +190,25 @@ impl LoneTuner {
 mod tests {
     use super::*;
 
-    /// Feeds the tuner calls whose time depends on the way, returns the ways it ran.
-    fn run(tuner: &mut LoneTuner, calls: usize, time: impl Fn(LoneRun) -> f64) -> Vec<LoneRun> {
-        (0..calls)
-            .map(|_| {
-                let r = tuner.pick();
-                tuner.record(r, time(r));
-                r
-            })
-            .collect()
+    /// Feeds the tuner calls whose time depends on the way and on how many calls of it ran
+    /// in a row; returns the ways it ran.
+    fn run(
+        tuner: &mut LoneTuner,
+        calls: usize,
+        time: impl Fn(LoneRun, usize) -> f64,
+    ) -> Vec<LoneRun> {
+        let mut ways: Vec<LoneRun> = Vec::new();
+        for _ in 0..calls {
+            let r = tuner.pick();
+            let in_row = ways.iter().rev().take_while(|&&w| w == r).count();
+            tuner.record(r, time(r, in_row));
+            ways.push(r);
+        }
+        ways
     }
 
-    fn ms(inline: f64, split: f64) -> impl Fn(LoneRun) -> f64 {
-        move |r| match r {
+    fn ms(inline: f64, split: f64) -> impl Fn(LoneRun, usize) -> f64 {
+        move |r, _| match r {
             LoneRun::Inline => inline * 1e-3,
             LoneRun::Split => split * 1e-3,
         }
@@ -163,43 +218,48 @@ mod tests {
         ways.iter().filter(|&&r| r == way).count()
     }
 
-    /// Calls of one probe (and of each way in the warm-up).
-    const PROBE: usize = SETTLE as usize + KEPT;
-    const WARM: usize = 2 * PROBE;
-
     #[test]
-    fn it_keeps_the_faster_way_and_times_the_other_now_and_then() {
+    fn it_keeps_the_faster_way_and_times_the_other_less_and_less() {
         for (inline, split, best) in [(0.72, 0.50, LoneRun::Split), (0.72, 1.0, LoneRun::Inline)] {
             let mut t = LoneTuner::default();
-            let calls = 2000;
-            let ways = run(&mut t, WARM + calls, ms(inline, split));
-            assert_eq!(count(&ways[..WARM], LoneRun::Split), WARM / 2);
-            let other = count(&ways[WARM..], best.other());
-            // One probe after every PROBE_EVERY calls of the faster way.
-            let probes = calls / (PROBE_EVERY as usize + PROBE);
-            assert!(
-                (probes * PROBE..=(probes + 1) * PROBE).contains(&other),
-                "{other} calls of the slower way"
-            );
+            let ways = run(&mut t, 20_000, ms(inline, split));
+            assert_eq!(ways.last(), Some(&best));
+            let other = count(&ways[100..], best.other());
+            // Probes of 16 calls after 256, 512, 1024, ... calls: 6 of them here.
+            assert!(other <= 8 * 16, "{other} calls of the slower way");
         }
+    }
+
+    #[test]
+    fn a_way_that_warms_up_is_timed_once_warm() {
+        // The split, called back to back, falls from 1.2 ms to 0.45 over its first 60
+        // calls in a row: it is the faster, though its first calls are the slower.
+        let warming = |r: LoneRun, k: usize| match r {
+            LoneRun::Inline => 0.72e-3,
+            LoneRun::Split => (0.45 + 0.75 * (-(k as f64) / 15.0).exp()) * 1e-3,
+        };
+        let mut t = LoneTuner::default();
+        let ways = run(&mut t, 2_000, warming);
+        assert!(count(&ways[1_000..], LoneRun::Split) > 950);
     }
 
     #[test]
     fn it_follows_the_machine_when_the_faster_way_changes() {
         let mut t = LoneTuner::default();
-        run(&mut t, 200, ms(0.72, 0.50));
+        run(&mut t, 500, ms(0.72, 0.50));
         // The split slows down (the other core busy): within a few calls it runs inline.
-        let ways = run(&mut t, 300, ms(0.72, 1.0));
-        assert!(count(&ways[KEPT..], LoneRun::Split) <= PROBE, "{ways:?}");
+        let ways = run(&mut t, 500, ms(0.72, 1.0));
+        assert!(count(&ways[50..], LoneRun::Split) <= 40, "{ways:?}");
         // The split recovers: the next probe sees it, and from then it is picked again.
-        let ways = run(&mut t, 900, ms(0.72, 0.50));
-        assert!(count(&ways[400..], LoneRun::Inline) <= 2 * PROBE);
+        let ways = run(&mut t, 2_000, ms(0.72, 0.50));
+        assert!(count(&ways[1_000..], LoneRun::Inline) <= 40);
     }
 
     #[test]
     fn a_preempted_call_does_not_flip_the_pick() {
+        // 32 calls of timing, then 218 of the split (its figure following its calls).
         let mut t = LoneTuner::default();
-        run(&mut t, 100, ms(0.72, 0.50));
+        run(&mut t, 250, ms(0.72, 0.50));
         let r = t.pick();
         assert_eq!(r, LoneRun::Split);
         t.record(r, 50e-3);
