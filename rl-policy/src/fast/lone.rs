@@ -17,9 +17,10 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum LoneSample {
-    /// Time each way until its times settle (16 to 160 calls), keep the faster, and time
-    /// the other again after 256 calls, then after twice as many each time it is still
-    /// the slower (the machine's state changes).
+    /// Time each way until its times settle (16 to 160 calls; the split first, as its
+    /// times fall the longer it runs), keep the faster, and time the other again after
+    /// 256 calls, then after twice as many each time it is still the slower (the
+    /// machine's state changes).
     #[default]
     Auto,
     /// Split over rayon's threads.
@@ -90,7 +91,7 @@ pub(super) struct LoneTuner {
 impl Default for LoneTuner {
     fn default() -> Self {
         Self {
-            way: LoneRun::Inline,
+            way: LoneRun::Split,
             timing: true,
             times: Vec::new(),
             in_way: 0,
