@@ -25,10 +25,17 @@ pub(crate) fn end_name(e: Option<EndReason>) -> Option<&'static str> {
     })
 }
 
+/// The nearest other person's distance and bearing, NaN with nobody else in the scene.
+fn other(i: &StepInfo) -> (f64, f64) {
+    i.nearest_other.unwrap_or((f64::NAN, f64::NAN))
+}
+
 /// The scalar entries of one environment's info: step, rho, phi, the errors against the
 /// reward's set point (`distance_error = rho - rho_d`, `yaw_error = phi`), target pixels
 /// (visible and unoccluded), altitude, the suite's per-step metrics (`tracked`,
-/// `lost_steps`, `distractor_centred`, `nearest_person`, `collision`), end reason.
+/// `lost_steps`, `distractor_centred`, `nearest_person`, `collision`), the nearest other
+/// person's distance and bearing (`nearest_other_distance`, `nearest_other_bearing`; NaN
+/// with nobody else in the scene), end reason.
 pub(crate) fn scalars<'py>(
     py: Python<'py>,
     i: &StepInfo,
@@ -47,6 +54,8 @@ pub(crate) fn scalars<'py>(
     d.set_item("lost_steps", i.lost_steps)?;
     d.set_item("distractor_centred", i.distractor_centred)?;
     d.set_item("nearest_person", i.nearest_person)?;
+    d.set_item("nearest_other_distance", other(i).0)?;
+    d.set_item("nearest_other_bearing", other(i).1)?;
     d.set_item("collision", i.collision)?;
     d.set_item("end_reason", end_name(i.end))?;
     Ok(d)
@@ -95,6 +104,8 @@ pub(crate) fn batched<'py>(
         b(&|i| i.distractor_centred).into_any(),
     )?;
     put("nearest_person", f(&|i| i.nearest_person).into_any())?;
+    put("nearest_other_distance", f(&|i| other(i).0).into_any())?;
+    put("nearest_other_bearing", f(&|i| other(i).1).into_any())?;
     put("collision", b(&|i| i.collision).into_any())?;
     let reasons: Vec<Option<&str>> = infos.iter().map(|i| end_name(i.end)).collect();
     let np = py.import("numpy")?;

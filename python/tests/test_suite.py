@@ -32,13 +32,17 @@ def test_info_carries_the_suite_metrics(name):
     obs, info = env.reset()
     ctrl.reset(obs, info)
     for key in ["tracked", "lost_steps", "distractor_centred", "nearest_person",
-                "collision", "unoccluded_pixels"]:
+                "nearest_other_distance", "nearest_other_bearing", "collision",
+                "unoccluded_pixels"]:
         assert key in info, key
     tracked = 0
     while True:
         obs, _, term, trunc, info = env.step(ctrl.act(obs, info))
         assert info["target_pixels"] <= info["unoccluded_pixels"] or info["unoccluded_pixels"] == 0
         assert info["nearest_person"] >= 0.0
+        # Nobody else (NaN) or someone no nearer than the nearest person of all.
+        other = info["nearest_other_distance"]
+        assert other != other or other >= info["nearest_person"] - 1e-9
         tracked += bool(info["tracked"])
         if term or trunc:
             break

@@ -71,6 +71,11 @@ pub const CONTROLLERS: &[ControllerEntry] = &[
         make: |sc| Box::new(Oracle::for_scenario(sc)),
     },
     ControllerEntry {
+        name: "oracle-clear",
+        about: "the oracle keeping 2 m from people other than the target (2 m/s per m inside; privileged: backs away along its heading)",
+        make: |sc| Box::new(Oracle::new(sc, sc.oracle.with_clearance(2.0, 2.0))),
+    },
+    ControllerEntry {
         name: "hover",
         about: "zero commands (hover in place): the floor a tracker has to beat",
         make: |_| Box::new(Hover),

@@ -217,6 +217,11 @@ pub struct DistillRunConfig {
     /// `network.frames = 4`).
     #[serde(default, skip_serializing_if = "is_paper_stack")]
     pub frame_stack: FrameStack,
+    /// The teacher's clearance from people other than the target, over every scenario's
+    /// `[oracle]` gains (absent: each scenario's own, which for every shipped scenario is
+    /// none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub teacher_clearance: Option<TeacherClearance>,
     /// The distillation's hyperparameters.
     #[serde(default)]
     pub distill: DistillConfig,
@@ -246,8 +251,29 @@ impl DistillRunConfig {
                 "distillation imitates the oracle, which gives 2 velocity commands: action_dim must be 2",
             ));
         }
+        if let Some(t) = c.teacher_clearance
+            && !(t.radius.is_finite() && t.radius >= 0.0 && t.k.is_finite() && t.k >= 0.0)
+        {
+            return Err(cfg_err(
+                path,
+                format!(
+                    "teacher_clearance: radius and k must be finite and non-negative, got {} and {}",
+                    t.radius, t.k
+                ),
+            ));
+        }
         Ok(c)
     }
+}
+
+/// The clearance a distillation's teacher keeps ([`tracking_env::OracleGains::clear_radius`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TeacherClearance {
+    /// People other than the target nearer than this push the teacher away, m.
+    pub radius: f64,
+    /// Forward speed away from them per metre inside `radius`, 1/s.
+    pub k: f64,
 }
 
 /// Distils the oracle into the camera network (or resumes) into `out`, with the same
@@ -290,6 +316,11 @@ pub fn distill_from(
         (cfg.num_envs, cfg.threads, cfg.frame_stack),
         velocity,
     )?;
+    if let Some(t) = cfg.teacher_clearance {
+        for o in env.oracles_mut() {
+            o.gains = o.gains.with_clearance(t.radius, t.k);
+        }
+    }
     let mut net = FastNet::new(cfg.network, cfg.distill.seed)?;
     if let Some(p) = init {
         ppo_aux::distill::load_weights(&mut net, p)?;

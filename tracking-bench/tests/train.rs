@@ -155,6 +155,27 @@ fn the_shipped_configs_parse_and_differ_only_where_documented() {
     same.distill.checkpoint_every = d.distill.checkpoint_every;
     same.distill.total_iterations = d.distill.total_iterations;
     assert_eq!(format!("{same:?}"), format!("{d:?}"));
+    // The clearance teacher's run: stage 3 but for the teacher and the seed.
+    let distill = |name: &str| {
+        tracking_bench::train::DistillRunConfig::from_path(&PathBuf::from(format!(
+            "{root}/configs/{name}"
+        )))
+        .unwrap()
+    };
+    let clear = distill("realistic-dagger-clear.toml");
+    let stage3 = distill("realistic-dagger-stage3.toml");
+    assert_eq!(
+        clear.teacher_clearance,
+        Some(tracking_bench::train::TeacherClearance {
+            radius: 2.0,
+            k: 2.0
+        })
+    );
+    assert_eq!(stage3.teacher_clearance, None);
+    let mut same = clear;
+    same.teacher_clearance = None;
+    same.distill.seed = stage3.distill.seed;
+    assert_eq!(format!("{same:?}"), format!("{stage3:?}"));
 }
 
 fn short_scenario(dir: &std::path::Path, steps: u32) -> PathBuf {

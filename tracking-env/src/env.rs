@@ -71,6 +71,10 @@ pub struct StepInfo {
     pub distractor_centred: bool,
     /// Horizontal distance from the quadrotor to the nearest person (the target included), m.
     pub nearest_person: f64,
+    /// The nearest person other than the target in the horizontal body frame: distance
+    /// (m) and bearing (rad, positive to the left); `None` with nobody else in the scene.
+    /// Privileged, like `rho` and `phi`: for the oracle and for scoring.
+    pub nearest_other: Option<(f64, f64)>,
     /// The quadrotor collides: within `collision_radius` of a person, inside a prop, or
     /// crashed.
     pub collision: bool,
@@ -420,6 +424,7 @@ impl TrackingEnv {
             lost_steps: 0,
             distractor_centred: self.distractor_centred(),
             nearest_person,
+            nearest_other: self.nearest_other(),
             collision,
             end: None,
         };
@@ -428,12 +433,25 @@ impl TrackingEnv {
 
     /// The target's distance and bearing in the horizontal body frame (Eq. 11).
     pub fn target_polar(&self) -> (f64, f64) {
-        let s = self.quad.state();
         let t = self.walker.state().position;
+        self.body_polar(t.x, t.y)
+    }
+
+    /// A world point's horizontal distance and bearing in the body frame.
+    fn body_polar(&self, x: f64, y: f64) -> (f64, f64) {
+        let s = self.quad.state();
         let yaw = yaw_of(&s.attitude);
-        let (dx, dy) = (t.x - s.position.x, t.y - s.position.y);
+        let (dx, dy) = (x - s.position.x, y - s.position.y);
         let (sy, cy) = yaw.sin_cos();
         polar(cy * dx + sy * dy, -sy * dx + cy * dy)
+    }
+
+    /// The nearest person other than the target, as [`StepInfo::nearest_other`].
+    fn nearest_other(&self) -> Option<(f64, f64)> {
+        let c = self.crowd.as_ref()?;
+        c.people()
+            .map(|p| self.body_polar(p.x, p.y))
+            .min_by(|a, b| a.0.total_cmp(&b.0))
     }
 
     fn camera_pose(&self) -> CameraPose {
@@ -613,6 +631,7 @@ impl TrackingEnv {
             lost_steps: self.lost_steps,
             distractor_centred: self.distractor_centred(),
             nearest_person,
+            nearest_other: self.nearest_other(),
             collision: collision || crashed,
             end,
         };

@@ -5,7 +5,8 @@ use crate::env::StepInfo;
 use crate::scenario::{OracleGains, Scenario};
 
 /// A PID on the true `rho` (the paper's scenarios: PD) and P on the true `phi`, output as
-/// the normalised action.
+/// the normalised action; with [`OracleGains::clear_radius`] set, it also backs away from
+/// (or moves ahead of) a person other than the target who comes near.
 #[derive(Debug, Clone)]
 pub struct Oracle {
     /// Gains.
@@ -55,6 +56,13 @@ impl Oracle {
             let lim = self.c_fb / g.ki_rho;
             self.integral = (self.integral + err * self.dt).clamp(-lim, lim);
             v_fb += g.ki_rho * self.integral;
+        }
+        // Clearance: a person inside `clear_radius` pushes the vehicle away along its
+        // heading, in proportion to the intrusion (nothing when off or nobody is near).
+        if let Some((d, bearing)) = info.nearest_other
+            && d < g.clear_radius
+        {
+            v_fb -= g.k_clear * (g.clear_radius - d) * bearing.cos();
         }
         let v_yaw = g.kp_phi * info.phi;
         [

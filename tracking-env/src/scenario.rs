@@ -166,6 +166,11 @@ pub struct OracleGains {
     pub ki_rho: f64,
     /// Yaw rate per radian of bearing, 1/s.
     pub kp_phi: f64,
+    /// Clearance from people other than the target, m: one nearer than this pushes the
+    /// vehicle away along its heading (0: off, the paper's oracle, which ignores them).
+    pub clear_radius: f64,
+    /// Forward speed away from that person per metre inside `clear_radius`, 1/s.
+    pub k_clear: f64,
 }
 
 impl Default for OracleGains {
@@ -175,6 +180,20 @@ impl Default for OracleGains {
             kd_rho: 0.6,
             ki_rho: 0.0,
             kp_phi: 1.5,
+            clear_radius: 0.0,
+            k_clear: 0.0,
+        }
+    }
+}
+
+impl OracleGains {
+    /// These gains keeping `radius` m from other people with gain `k` (see
+    /// [`OracleGains::clear_radius`]).
+    pub fn with_clearance(self, radius: f64, k: f64) -> Self {
+        Self {
+            clear_radius: radius,
+            k_clear: k,
+            ..self
         }
     }
 }
@@ -448,6 +467,8 @@ impl Scenario {
             ("oracle.kd_rho", g.kd_rho),
             ("oracle.ki_rho", g.ki_rho),
             ("oracle.kp_phi", g.kp_phi),
+            ("oracle.clear_radius", g.clear_radius),
+            ("oracle.k_clear", g.k_clear),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return bad(k, format!("must be finite and non-negative, got {v}"));

@@ -227,6 +227,12 @@ impl TrackingVecEnv {
         self.stack
     }
 
+    /// The oracle of each environment, the teacher of `expert_actions` (to change its
+    /// gains, say, from those of its scenario's `[oracle]`).
+    pub fn oracles_mut(&mut self) -> &mut [crate::Oracle] {
+        &mut self.oracles
+    }
+
     /// The environments (for diagnostics and for controllers that read their state).
     pub fn envs(&self) -> impl Iterator<Item = &TrackingEnv> {
         self.slots.iter().map(|s| &s.env)
