@@ -25,16 +25,11 @@ pub(crate) fn end_name(e: Option<EndReason>) -> Option<&'static str> {
     })
 }
 
-/// The nearest other person's distance and bearing, NaN with nobody else in the scene.
-fn other(i: &StepInfo) -> (f64, f64) {
-    i.nearest_other.unwrap_or((f64::NAN, f64::NAN))
-}
-
 /// The scalar entries of one environment's info: step, rho, phi, the errors against the
 /// reward's set point (`distance_error = rho - rho_d`, `yaw_error = phi`), target pixels
 /// (visible and unoccluded), altitude, the suite's per-step metrics (`tracked`,
 /// `lost_steps`, `distractor_centred`, `nearest_person`, `collision`), the nearest other
-/// person's distance and bearing (`nearest_other_distance`, `nearest_other_bearing`; NaN
+/// person's distance and bearing (`nearest_other_distance`, `nearest_other_bearing`; absent
 /// with nobody else in the scene), end reason.
 pub(crate) fn scalars<'py>(
     py: Python<'py>,
@@ -54,8 +49,10 @@ pub(crate) fn scalars<'py>(
     d.set_item("lost_steps", i.lost_steps)?;
     d.set_item("distractor_centred", i.distractor_centred)?;
     d.set_item("nearest_person", i.nearest_person)?;
-    d.set_item("nearest_other_distance", other(i).0)?;
-    d.set_item("nearest_other_bearing", other(i).1)?;
+    if let Some((dist, bearing)) = i.nearest_other {
+        d.set_item("nearest_other_distance", dist)?;
+        d.set_item("nearest_other_bearing", bearing)?;
+    }
     d.set_item("collision", i.collision)?;
     d.set_item("end_reason", end_name(i.end))?;
     Ok(d)
@@ -104,8 +101,24 @@ pub(crate) fn batched<'py>(
         b(&|i| i.distractor_centred).into_any(),
     )?;
     put("nearest_person", f(&|i| i.nearest_person).into_any())?;
-    put("nearest_other_distance", f(&|i| other(i).0).into_any())?;
-    put("nearest_other_bearing", f(&|i| other(i).1).into_any())?;
+    // Where nobody else is in the scene the value is 0 and its `_key` mask false; with
+    // nobody else anywhere, the keys are absent.
+    let has_other: Vec<bool> = infos
+        .iter()
+        .zip(present)
+        .map(|(i, &p)| p && i.nearest_other.is_some())
+        .collect();
+    if has_other.contains(&true) {
+        let dist = f(&|i| i.nearest_other.map_or(0.0, |o| o.0));
+        let bearing = f(&|i| i.nearest_other.map_or(0.0, |o| o.1));
+        for (key, v) in [
+            ("nearest_other_distance", dist),
+            ("nearest_other_bearing", bearing),
+        ] {
+            d.set_item(key, v)?;
+            d.set_item(format!("_{key}"), PyArray1::from_slice(py, &has_other))?;
+        }
+    }
     put("collision", b(&|i| i.collision).into_any())?;
     let reasons: Vec<Option<&str>> = infos.iter().map(|i| end_name(i.end)).collect();
     let np = py.import("numpy")?;

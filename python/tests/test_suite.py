@@ -32,22 +32,28 @@ def test_info_carries_the_suite_metrics(name):
     obs, info = env.reset()
     ctrl.reset(obs, info)
     for key in ["tracked", "lost_steps", "distractor_centred", "nearest_person",
-                "nearest_other_distance", "nearest_other_bearing", "collision",
-                "unoccluded_pixels"]:
+                "collision", "unoccluded_pixels"]:
         assert key in info, key
+    # The nearest other person: never on the one-person splits; on the others while
+    # someone else is in the scene.
+    alone = name in ("suite-single", "suite-hairpin")
+    seen_other = False
     tracked = 0
     while True:
         obs, _, term, trunc, info = env.step(ctrl.act(obs, info))
         assert info["target_pixels"] <= info["unoccluded_pixels"] or info["unoccluded_pixels"] == 0
         assert info["nearest_person"] >= 0.0
-        # Nobody else (NaN) or someone no nearer than the nearest person of all.
-        other = info["nearest_other_distance"]
-        assert other != other or other >= info["nearest_person"] - 1e-9
+        # Someone no nearer than the nearest person of all.
+        assert ("nearest_other_distance" in info) == ("nearest_other_bearing" in info)
+        if "nearest_other_distance" in info:
+            seen_other = True
+            assert info["nearest_other_distance"] >= info["nearest_person"] - 1e-9
         tracked += bool(info["tracked"])
         if term or trunc:
             break
     assert info["end_reason"] in {"step_limit", "target_finished", "lost", "collision"}
     assert tracked > 100
+    assert seen_other != alone, "the nearest other person where there is one"
 
 
 def test_vector_infos_carry_the_metrics_and_a_lost_episode_ends_lost():
@@ -65,6 +71,19 @@ def test_vector_infos_carry_the_metrics_and_a_lost_episode_ends_lost():
             assert not final["tracked"][k]
     # Hovering loses a person at walking pace; the patience (50 steps) then ends it.
     assert ends == {"lost"}
+
+
+def test_vector_infos_carry_the_nearest_other_person_with_its_mask():
+    venv = uat.make_vec(2, "suite-distractors", seed=5)
+    venv.reset()
+    _, _, _, _, info = venv.step(np.zeros((2, 2), dtype=np.float32))
+    for key in ["nearest_other_distance", "nearest_other_bearing"]:
+        assert info[key].shape == (2,) and info[f"_{key}"].all(), key
+    assert (info["nearest_other_distance"] >= info["nearest_person"] - 1e-9).all()
+    alone = uat.make_vec(2, "suite-single", seed=5)
+    alone.reset()
+    _, _, _, _, info = alone.step(np.zeros((2, 2), dtype=np.float32))
+    assert "nearest_other_distance" not in info
 
 
 def test_python_suite_episode_matches_the_rust_rollout():
