@@ -412,7 +412,7 @@ impl TrackingEnv {
         let [lo, hi] = self.scenario.distance_band;
         let tracked =
             first.target_pixels > 0 && self.target_centre_in_view() && (lo..=hi).contains(&rho);
-        let (nearest_person, collision) = self.proximity();
+        let (nearest_person, nearest_other, collision) = self.proximity();
         self.last_info = StepInfo {
             step: 0,
             rho,
@@ -424,7 +424,7 @@ impl TrackingEnv {
             lost_steps: 0,
             distractor_centred: self.distractor_centred(),
             nearest_person,
-            nearest_other: self.nearest_other(),
+            nearest_other,
             collision,
             end: None,
         };
@@ -444,14 +444,6 @@ impl TrackingEnv {
         let (dx, dy) = (x - s.position.x, y - s.position.y);
         let (sy, cy) = yaw.sin_cos();
         polar(cy * dx + sy * dy, -sy * dx + cy * dy)
-    }
-
-    /// The nearest person other than the target, as [`StepInfo::nearest_other`].
-    fn nearest_other(&self) -> Option<(f64, f64)> {
-        let c = self.crowd.as_ref()?;
-        c.people()
-            .map(|p| self.body_polar(p.x, p.y))
-            .min_by(|a, b| a.0.total_cmp(&b.0))
     }
 
     fn camera_pose(&self) -> CameraPose {
@@ -491,20 +483,24 @@ impl TrackingEnv {
         Ok(())
     }
 
-    /// The horizontal distance to the nearest person and whether the vehicle collides.
-    fn proximity(&self) -> (f64, bool) {
+    /// The horizontal distance to the nearest person, the nearest other person (as
+    /// [`StepInfo::nearest_other`]) and whether the vehicle collides.
+    fn proximity(&self) -> (f64, Option<(f64, f64)>, bool) {
         let q = self.quad.state().position;
         let qp = DVec2::new(q.x, q.y);
         let t = self.walker.state().position;
-        let mut nearest = (DVec2::new(t.x, t.y) - qp).length();
-        if let Some(c) = &self.crowd {
-            for p in c.people() {
-                nearest = nearest.min((p.truncate() - qp).length());
-            }
-        }
+        let target = (DVec2::new(t.x, t.y) - qp).length();
+        let other = self.crowd.as_ref().and_then(|c| {
+            c.people()
+                .map(|p| ((p.truncate() - qp).length(), p))
+                .min_by(|a, b| a.0.total_cmp(&b.0))
+                .map(|(d, p)| (d, self.body_polar(p.x, p.y).1))
+        });
+        let nearest = other.map_or(target, |(d, _)| target.min(d));
         let in_prop = self.prop_hit(qp, q.z);
         (
             nearest,
+            other,
             nearest < self.scenario.collision_radius || in_prop || self.quad.crashed(),
         )
     }
@@ -598,7 +594,7 @@ impl TrackingEnv {
         let in_band = !(rho < lo || rho > hi);
         let tracked = in_view && in_band;
         self.lost_steps = if tracked { 0 } else { self.lost_steps + 1 };
-        let (nearest_person, collision) = self.proximity();
+        let (nearest_person, nearest_other, collision) = self.proximity();
         let patience = self.scenario.lost_patience_steps;
         let end = if crashed || self.quad.crashed() {
             Some(EndReason::Crash)
@@ -631,7 +627,7 @@ impl TrackingEnv {
             lost_steps: self.lost_steps,
             distractor_centred: self.distractor_centred(),
             nearest_person,
-            nearest_other: self.nearest_other(),
+            nearest_other,
             collision: collision || crashed,
             end,
         };

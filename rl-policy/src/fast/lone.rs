@@ -3,13 +3,11 @@
 //! One observation is little work for two cores: split over them (each frame's encoder in
 //! two halves, the temporal convolutions in two bands of rows) it waits on hand-overs
 //! between threads, on the calling thread it waits on none but uses one core. Which is
-//! faster depends on the machine and on how it is called: on one 2-core VM, calls back to
-//! back ran 0.47-0.56 ms split against 0.71 ms on one thread, but only after 50-100 split
-//! calls in a row (the first ones, the other core idle before, ran 0.8-1.2 ms), and on
-//! another the split lost to one thread in every run. A controller called at 20 Hz never
-//! has the other core warm. The outputs are the same bit for bit either way, so
-//! [`LoneSample::Auto`] times each way in the caller's own pattern of calls, until its
-//! times stop falling, and keeps the faster.
+//! faster depends on the machine and on how it is called (on a VM the split can be fast
+//! only once the other core has been busy for a while; a controller called at 20 Hz never
+//! has it warm: measurements in the book's `rl-policy` chapter). The outputs are the same
+//! bit for bit either way, so [`LoneSample::Auto`] times each way in the caller's own
+//! pattern of calls, until its times stop falling, and keeps the faster.
 
 use serde::{Deserialize, Serialize};
 
@@ -63,10 +61,12 @@ const MAX_PHASE: usize = 160;
 const BASE_INTERVAL: u64 = 256;
 const MAX_INTERVAL: u64 = 16_384;
 
+/// The median of `WINDOW` times (copied to the stack: it runs on every lone call).
 fn median(t: &[f64]) -> f64 {
-    let mut t = t.to_vec();
-    t.sort_by(f64::total_cmp);
-    t[t.len() / 2]
+    let mut a = [0.0; WINDOW];
+    a.copy_from_slice(t);
+    a.sort_unstable_by(f64::total_cmp);
+    a[WINDOW / 2]
 }
 
 /// Picks a lone sample's way from each way's settled times.
@@ -132,14 +132,16 @@ impl LoneTuner {
                 return self.way;
             }
             let n = self.times.len();
-            self.figure[self.way.slot()] = Some(median(&self.times[n - WINDOW..]));
+            let mine = median(&self.times[n - WINDOW..]);
+            self.figure[self.way.slot()] = Some(mine);
             let Some(other) = self.figure[self.way.other().slot()] else {
                 // The first phase: now the other way.
                 self.switch(self.way.other(), true);
                 return self.way;
             };
-            let mine = self.figure[self.way.slot()].unwrap_or(f64::INFINITY);
-            let probed = self.figure.iter().all(Option::is_some) && self.since_probe > 0;
+            // Both ways have figures: this phase was a probe unless it was the first
+            // phase of the second way (no calls of a faster way before it).
+            let probed = self.since_probe > 0;
             let best = if mine < other {
                 self.way
             } else {

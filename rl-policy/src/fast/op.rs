@@ -123,7 +123,6 @@ impl Drop for EncodeOp {
 }
 
 impl EncodeOp {
-    /// Z of every frame of every sample, `b x f x hw`.
     /// Z of every sample's frames (`b x f x hw`); `seq`: every loop in order on the calling
     /// thread (see [`inline`]).
     pub(super) fn run_forward(
@@ -236,10 +235,12 @@ impl EncodeOp {
         // Z of every distinct frame: from the rollout cache where it holds the frame, from
         // the encoder below otherwise (every value written, so the buffer is not zeroed).
         let mut z = e.take_dirty(nu * d.hw);
-        // The cache slot holding each distinct frame.
-        let mut slot: Vec<Option<usize>> = vec![None; nu];
+        // The cache slot holding each distinct frame (none without the cache).
+        let slot: Vec<Option<usize>>;
         let mut hashes = Vec::new();
-        if use_cache {
+        if !use_cache {
+            slot = vec![None; nu];
+        } else {
             let mut key: Vec<u32> = flat[e.enc_range.clone()]
                 .iter()
                 .map(|v| v.to_bits())
