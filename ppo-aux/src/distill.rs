@@ -41,6 +41,9 @@ pub struct DistillConfig {
     pub num_steps: usize,
     /// Adam step size.
     pub learning_rate: f64,
+    /// Anneal the step size linearly to 0 over `total_iterations` (as PPO's `anneal_lr`),
+    /// so that the run's last checkpoint is taken at a vanishing step size.
+    pub anneal_lr: bool,
     /// Adam epsilon.
     pub adam_eps: f64,
     /// Epochs over the replay per iteration.
@@ -90,6 +93,7 @@ impl Default for DistillConfig {
         Self {
             num_steps: 256,
             learning_rate: 5e-4,
+            anneal_lr: false,
             adam_eps: 1e-5,
             update_epochs: 2,
             minibatch_size: 640,
@@ -618,6 +622,10 @@ impl<P: Policy> Trainer for DistillTrainer<P> {
                 ep_len: vec![0; n],
             });
             self.replay.clear();
+        }
+        if self.config.anneal_lr {
+            let frac = 1.0 - self.iteration as f64 / self.config.total_iterations as f64;
+            self.opt.lr = self.config.learning_rate * frac.max(0.0);
         }
         let beta = self.config.beta(self.iteration);
         let (rollout, episodes, env_s) = self.collect(env)?;

@@ -269,6 +269,38 @@ fn distillation_runs_checkpoints_and_resumes_exactly() {
     std::fs::remove_dir_all(dir).ok();
 }
 
+/// `anneal_lr` takes the distillation's step size linearly to 0 over the run (as PPO's),
+/// and without it the step size stays the configured one.
+#[test]
+fn distillation_anneals_its_learning_rate_over_the_run() {
+    use tracking_bench::train::{DistillRunConfig, distill};
+    let dir = tmp("distill-anneal");
+    let sc_path = short_scenario(&dir, 30);
+    let text = |anneal: bool| {
+        format!(
+            "scenario = {:?}\nnum_envs = 2\nthreads = 1\n[distill]\nnum_steps = 8\nminibatch_size = 8\nchunk_len = 8\nupdate_epochs = 1\nreplay_iterations = 1\ncheckpoint_every = 1\ntotal_iterations = 4\nlearning_rate = 4e-4\nanneal_lr = {anneal}\nseed = 3\n",
+            sc_path.display().to_string()
+        )
+    };
+    for anneal in [true, false] {
+        let cfg_path = dir.join(format!("d-{anneal}.toml"));
+        std::fs::write(&cfg_path, text(anneal)).unwrap();
+        let cfg = DistillRunConfig::from_path(&cfg_path).unwrap();
+        assert_eq!(cfg.distill.anneal_lr, anneal);
+        let ran = distill(&cfg, &dir.join(format!("run-{anneal}")), None, false).unwrap();
+        let lrs: Vec<f64> = ran.iter().map(|m| m.learning_rate).collect();
+        let want: Vec<f64> = if anneal {
+            vec![4e-4, 3e-4, 2e-4, 1e-4]
+        } else {
+            vec![4e-4; 4]
+        };
+        for (got, want) in lrs.iter().zip(&want) {
+            assert!((got - want).abs() < 1e-12, "anneal {anneal}: {lrs:?}");
+        }
+    }
+    std::fs::remove_dir_all(dir).ok();
+}
+
 /// Batched evaluation flies the same episodes as one controller per episode.
 #[test]
 fn batched_evaluation_matches_single_episodes() {

@@ -19,6 +19,9 @@ pub struct Args {
     /// state or counters).
     #[arg(long)]
     pub init: Option<PathBuf>,
+    /// Overrides the config's `distill.seed` (training seeds of one recipe).
+    #[arg(long)]
+    pub seed: Option<u64>,
 }
 
 /// Runs the command.
@@ -28,9 +31,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         out,
         resume,
         init,
+        seed,
     } = args;
 
-    let cfg = tracking_bench::train::DistillRunConfig::from_path(&config)?;
+    let mut cfg = tracking_bench::train::DistillRunConfig::from_path(&config)?;
+    if let Some(s) = seed {
+        cfg.distill.seed = s;
+    }
     let log =
         tracking_bench::train::distill_from(&cfg, &out, resume.as_deref(), init.as_deref(), true)?;
     if let Some(m) = log.last() {
