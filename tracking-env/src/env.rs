@@ -347,7 +347,8 @@ impl TrackingEnv {
     }
 
     /// Starts an episode: the target at its path's start, the quadrotor hovering at the
-    /// scenario's altitude `start_distance` behind it along its walking direction, facing it.
+    /// scenario's altitude `start_distance` (+- its jitter) behind it along its walking direction,
+    /// facing it.
     pub fn reset(&mut self, seed: u64) -> Result<(Observation<'_>, StepInfo)> {
         self.walker.reset(seed)?;
         if let Some(r) = &self.scenario.random_props {
@@ -363,7 +364,8 @@ impl TrackingEnv {
         // a scenario without them sees the same episodes as before they existed.
         let extras = self.scenario.lighting.is_some()
             || self.scenario.effects.any()
-            || self.scenario.start_bearing_max_deg > 0.0;
+            || self.scenario.start_bearing_max_deg > 0.0
+            || self.scenario.start_distance_jitter > 0.0;
         let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x0119_4e7c_a3e7_a5b1);
         if let Some(l) = &self.scenario.lighting {
             let e = l.sample(&mut rng);
@@ -382,6 +384,12 @@ impl TrackingEnv {
         } else {
             0.0
         };
+        let jitter = self.scenario.start_distance_jitter;
+        let distance = if jitter > 0.0 {
+            self.scenario.start_distance + jitter * (2.0 * rng.random::<f64>() - 1.0)
+        } else {
+            self.scenario.start_distance
+        };
         if let Some(c) = &mut self.crowd {
             c.reset(seed, &self.scenario.effective_walker(), self.walker.state())?;
         }
@@ -389,8 +397,8 @@ impl TrackingEnv {
         let t = self.walker.state();
         let (h, p) = (t.heading, t.position);
         let start = DVec3N::new(
-            p.x - self.scenario.start_distance * h.cos(),
-            p.y - self.scenario.start_distance * h.sin(),
+            p.x - distance * h.cos(),
+            p.y - distance * h.sin(),
             self.scenario.altitude,
         );
         let hover = State::hover_with_yaw(self.quad.params(), start, h + bearing);

@@ -145,6 +145,11 @@ pub struct Scenario {
     /// `+-start_bearing_max_deg`; 0: facing it, as in the paper).
     #[serde(default)]
     pub start_bearing_max_deg: f64,
+    /// The start distance is drawn uniform in `start_distance +- start_distance_jitter`, m
+    /// (0: always `start_distance`, as in the paper). Training scenarios use it so that a
+    /// student sees the person close up and the teacher backing off.
+    #[serde(default)]
+    pub start_distance_jitter: f64,
     /// The oracle's gains for this scenario.
     #[serde(default)]
     pub oracle: OracleGains,
@@ -241,7 +246,7 @@ impl Default for Scenario {
 
 /// The scenarios shipped inside the crate (name, TOML text): they load by name from any
 /// working directory, after `cargo install` too.
-pub const SHIPPED: [(&str, &str); 16] = [
+pub const SHIPPED: [(&str, &str); 18] = [
     ("train", include_str!("../scenarios/train.toml")),
     ("eval-25m", include_str!("../scenarios/eval-25m.toml")),
     (
@@ -299,6 +304,14 @@ pub const SHIPPED: [(&str, &str); 16] = [
     (
         "realistic-paper",
         include_str!("../scenarios/realistic-paper.toml"),
+    ),
+    (
+        "realistic-stops",
+        include_str!("../scenarios/realistic-stops.toml"),
+    ),
+    (
+        "realistic-close",
+        include_str!("../scenarios/realistic-close.toml"),
     ),
 ];
 
@@ -450,6 +463,18 @@ impl Scenario {
                 format!(
                     "must be finite and non-negative, got {}",
                     self.collision_radius
+                ),
+            );
+        }
+        if !(self.start_distance_jitter.is_finite()
+            && self.start_distance_jitter >= 0.0
+            && self.start_distance - self.start_distance_jitter > 0.0)
+        {
+            return bad(
+                "start_distance_jitter",
+                format!(
+                    "must be finite, at least 0 and below start_distance ({}), got {}",
+                    self.start_distance, self.start_distance_jitter
                 ),
             );
         }

@@ -1,6 +1,7 @@
 //! The realistic world: other people, patience, collisions, light and camera effects, the
 //! step response at the suite's command scales, and bad values in every numeric key.
 
+use proptest::prelude::*;
 use tracking_env::scenario::SHIPPED;
 use tracking_env::{EndReason, Oracle, Scenario, TrackingEnv, run_episode};
 
@@ -261,6 +262,16 @@ fn bad_realistic_settings_name_their_key() {
             "start_bearing_max_deg = 400.0",
             "start_bearing",
         ),
+        (
+            "start_bearing_max_deg = 15.0",
+            "start_bearing_max_deg = 15.0\nstart_distance_jitter = 3.0",
+            "start_distance_jitter",
+        ),
+        (
+            "start_bearing_max_deg = 15.0",
+            "start_bearing_max_deg = 15.0\nstart_distance_jitter = -0.5",
+            "start_distance_jitter",
+        ),
     ] {
         assert!(base.contains(from), "{from}");
         let text = base.replace(from, to);
@@ -308,4 +319,51 @@ fn mixed_environments_each_get_their_own_oracle() {
         let want = Oracle::for_scenario(&sc).act(&info);
         assert_eq!(&got[2 * k..2 * k + 2], &want, "environment {k}");
     }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(24))]
+
+    /// The start distance is drawn within `start_distance +- start_distance_jitter`, the
+    /// same for the same seed; with no jitter it is `start_distance` exactly.
+    #[test]
+    fn the_start_distance_stays_within_its_jitter(
+        seed in 0u64..1_000_000,
+        jitter in 0.0f64..2.5,
+    ) {
+        let mut sc = shipped("realistic-walk");
+        sc.start_distance_jitter = jitter;
+        sc.validate().unwrap();
+        let mut env = TrackingEnv::new(sc.clone()).unwrap();
+        env.reset(seed).unwrap();
+        let d = env.target_polar().0;
+        prop_assert!((d - sc.start_distance).abs() <= jitter + 1e-9, "{d}");
+        env.reset(seed + 1).unwrap();
+        env.reset(seed).unwrap();
+        prop_assert_eq!(env.target_polar().0, d);
+        if jitter == 0.0 {
+            prop_assert!((d - sc.start_distance).abs() < 1e-9, "{d}");
+        }
+    }
+}
+
+/// A jitter draws different start distances across seeds (the training family's
+/// `realistic-stops` starts 1.5-4.5 m behind the person).
+#[test]
+fn a_jittered_start_spreads_over_its_range() {
+    let sc = shipped("realistic-stops");
+    assert!(sc.start_distance_jitter > 0.0);
+    let mut env = TrackingEnv::new(sc.clone()).unwrap();
+    let d: Vec<f64> = (0..40)
+        .map(|s| {
+            env.reset(s).unwrap();
+            env.target_polar().0
+        })
+        .collect();
+    let (lo, hi) = d
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(a, b), &x| (a.min(x), b.max(x)));
+    let j = sc.start_distance_jitter;
+    assert!(lo >= sc.start_distance - j - 1e-9 && hi <= sc.start_distance + j + 1e-9);
+    assert!(hi - lo > j, "{lo}..{hi}");
 }

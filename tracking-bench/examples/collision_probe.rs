@@ -1,0 +1,96 @@
+//! Where a controller's collisions come from: flies a model on a scenario's validation
+//! seeds and sorts every collision by whom it was with and whether the vehicle could see
+//! them, printing the last steps before each (the controller's command against the
+//! privileged teacher's).
+//!
+//! ```sh
+//! cargo run --release -p tracking-bench --example collision_probe -- \
+//!     realistic-clutter 60 models/realistic.safetensors
+//! ```
+//!
+//! Categories: `target` (the vehicle flew into the person it follows), `other in view`
+//! (another person, within the camera's horizontal field of view at the collision: the
+//! vehicle could have seen them), `other out of view` (another person approaching from
+//! outside it), `prop or crash`.
+
+use std::path::Path;
+
+use anyhow::{Context, bail};
+use tracking_baselines::learned::LearnedController;
+use tracking_env::{HighLevel, Oracle, Scenario, TrackingEnv};
+
+fn main() -> anyhow::Result<()> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let [scenario, episodes, rest @ ..] = args.as_slice() else {
+        bail!("usage: collision_probe SCENARIO EPISODES [MODEL.safetensors]");
+    };
+    let n: u64 = episodes.parse().context("EPISODES must be a number")?;
+    let model = rest
+        .first()
+        .map_or("models/realistic.safetensors", String::as_str);
+    let sc = Scenario::load(scenario, None)?;
+    // The validation split's seeds (`tracking-bench eval --split validation`).
+    let base = sc.seed + 10_000;
+    let mut ctrl = LearnedController::load(Path::new(model))?.for_scenario(&sc);
+    let mut teacher = Oracle::for_scenario(&sc);
+    let radius = sc.collision_radius;
+    let mut env = TrackingEnv::new(sc)?;
+    let half_fov = (f64::from(env.camera_model().hfov_deg()) / 2.0).to_radians();
+    let mut counts = [0usize; 4];
+    const NAMES: [&str; 4] = [
+        "target",
+        "other in view",
+        "other out of view",
+        "prop or crash",
+    ];
+    for k in 0..n {
+        env.reset(base + k)?;
+        ctrl.reset(&env.control_input(&ctrl));
+        teacher.reset();
+        let mut window: Vec<String> = Vec::new();
+        loop {
+            let a = ctrl.act(&env.control_input(&ctrl))?;
+            let o = teacher.act(env.info());
+            let info = env.step(&a)?.info.clone();
+            let (rho, phi) = env.target_polar();
+            window.push(format!(
+                "  step {:3}: command ({:+.2}, {:+.2}) teacher ({:+.2}, {:+.2}) target {rho:.2} m {phi:+.2} rad, {} px; other {}",
+                info.step,
+                a[0],
+                a[1],
+                o[0],
+                o[1],
+                info.target_pixels,
+                info.nearest_other
+                    .map_or("-".into(), |(d, b)| format!("{d:.2} m {b:+.2} rad")),
+            ));
+            if info.collision {
+                let cat = if info.nearest_person >= radius {
+                    3
+                } else if (rho - info.nearest_person).abs() < 1e-9 {
+                    0
+                } else if info.nearest_other.is_some_and(|(_, b)| b.abs() <= half_fov) {
+                    1
+                } else {
+                    2
+                };
+                counts[cat] += 1;
+                println!("episode {k} (seed {}): {}", base + k, NAMES[cat]);
+                for line in window.iter().rev().take(6).rev() {
+                    println!("{line}");
+                }
+                break;
+            }
+            if info.end.is_some() {
+                break;
+            }
+        }
+    }
+    let total: usize = counts.iter().sum();
+    print!("{scenario}: {total} collisions in {n} validation episodes:");
+    for (name, c) in NAMES.iter().zip(counts) {
+        print!(" {name} {c};");
+    }
+    println!();
+    Ok(())
+}
