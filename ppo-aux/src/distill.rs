@@ -84,6 +84,13 @@ pub struct DistillConfig {
     pub checkpoint_every: usize,
     /// Iterations of the run.
     pub total_iterations: usize,
+    /// Prioritised replay: each epoch draws as many chunks as the replay holds, with
+    /// replacement, each in proportion to `(d + 1e-4)^priority_alpha`, where `d` is the
+    /// mean squared distance between the student's mean and the teacher's action over the
+    /// chunk as it was flown; so the rare states where the student is furthest from its
+    /// teacher (a person suddenly close, say) come up more often. 0: every chunk once
+    /// per epoch, shuffled (uniform). At most 8.
+    pub priority_alpha: f64,
     /// Seed of the network, the mixing and noise, the shuffles and the environments.
     pub seed: u64,
 }
@@ -114,6 +121,7 @@ impl Default for DistillConfig {
             max_grad_norm: Some(0.5),
             checkpoint_every: 5,
             total_iterations: 40,
+            priority_alpha: 0.0,
             seed: 1,
         }
     }
@@ -150,6 +158,12 @@ impl DistillConfig {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(bad(field, format!("must be finite and >= 0, got {v}")));
             }
+        }
+        if !(0.0..=8.0).contains(&self.priority_alpha) {
+            return Err(bad(
+                "priority_alpha",
+                format!("must be in [0, 8], got {}", self.priority_alpha),
+            ));
         }
         if let Some(g) = self.max_grad_norm
             && !(g.is_finite() && g > 0.0)
@@ -208,6 +222,8 @@ struct Rollout {
     masks: Vec<u8>,
     mid: Vec<f32>,
     expert: Vec<f32>,
+    /// Per row: the squared distance of the student's mean from the teacher's action.
+    disagreement: Vec<f32>,
     values: Vec<f32>,
     returns: Vec<f32>,
 }
@@ -332,6 +348,7 @@ impl<P: Policy> DistillTrainer<P> {
             masks: vec![0; rows * ml],
             mid: vec![0.0; rows * dl],
             expert: vec![0.0; rows * ad],
+            disagreement: vec![0.0; rows],
             values: vec![0.0; rows],
             returns: vec![0.0; rows],
         };
@@ -370,6 +387,10 @@ impl<P: Policy> DistillTrainer<P> {
                 });
             }
             r.values[row..row + n].copy_from_slice(&value);
+            for (i, d) in r.disagreement[row..row + n].iter_mut().enumerate() {
+                let k = i * ad;
+                *d = (0..ad).map(|j| (mean[k + j] - expert[k + j]).powi(2)).sum();
+            }
             if t > 0 {
                 for (i, &v) in value.iter().enumerate() {
                     let prev = (t - 1) * n + i;
@@ -486,10 +507,32 @@ impl<P: Policy> DistillTrainer<P> {
         let per_mb = (cfg.minibatch_size / chunk).max(1);
         let shape = self.policy.input_shape();
         let dev = self.policy.device().clone();
+        let cumulative = (cfg.priority_alpha > 0.0).then(|| {
+            let weights: Vec<f64> = chunks
+                .iter()
+                .map(|&(k, i, t0)| {
+                    let r = &self.replay[k];
+                    let d = (t0..t0 + chunk)
+                        .map(|t| f64::from(r.disagreement[t * r.num_envs + i]))
+                        .sum::<f64>()
+                        / chunk as f64;
+                    (d + 1e-4).powf(cfg.priority_alpha)
+                })
+                .collect();
+            cumulative_weights(&weights)
+        });
         let mut count = 0usize;
         for _ in 0..cfg.update_epochs {
-            chunks.shuffle(&mut self.rng);
-            for mb in chunks.chunks(per_mb) {
+            let order: Vec<(usize, usize, usize)> = match &cumulative {
+                Some(cum) => (0..chunks.len())
+                    .map(|_| chunks[draw_weighted(cum, &mut self.rng)])
+                    .collect(),
+                None => {
+                    chunks.shuffle(&mut self.rng);
+                    chunks.clone()
+                }
+            };
+            for mb in order.chunks(per_mb) {
                 let first = &self.replay[mb[0].0];
                 let spec_ol = first.obs.len() / (first.num_envs * first.num_steps);
                 let ml = first.masks.len() / (first.num_envs * first.num_steps);
@@ -692,6 +735,26 @@ impl<P: Policy> Trainer for DistillTrainer<P> {
     }
 }
 
+/// Running sums of `weights` (each finite and >= 0), for [`draw_weighted`].
+pub(crate) fn cumulative_weights(weights: &[f64]) -> Vec<f64> {
+    weights
+        .iter()
+        .scan(0.0, |acc, &w| {
+            *acc += w;
+            Some(*acc)
+        })
+        .collect()
+}
+
+/// An index drawn with probability `weight / total` from running sums `cum` (the first
+/// index whose running sum exceeds a uniform draw on `[0, total)`).
+pub(crate) fn draw_weighted(cum: &[f64], rng: &mut impl Rng) -> usize {
+    let total = cum.last().copied().unwrap_or(0.0);
+    let u = rng.random::<f64>() * total;
+    cum.partition_point(|&c| c <= u)
+        .min(cum.len().saturating_sub(1))
+}
+
 /// Loads the weights (and batch-norm statistics) of a checkpoint into `policy`, for a run
 /// that starts from a trained network (`train --init`): optimiser state and counters are
 /// not taken.
@@ -708,4 +771,54 @@ pub fn load_weights<P: Policy>(policy: &mut P, path: &Path) -> Result<()> {
     let tensors: HashMap<String, Tensor> = read_verified_tensors(path, &sidecar, policy.device())?;
     policy.load_state(&tensors)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// A weighted draw is always a valid index and never one of weight zero.
+        #[test]
+        fn weighted_draws_skip_zero_weights(
+            weights in proptest::collection::vec(prop_oneof![Just(0.0), 0.01f64..5.0], 1..20),
+            seed in any::<u64>(),
+        ) {
+            prop_assume!(weights.iter().any(|&w| w > 0.0));
+            let cum = cumulative_weights(&weights);
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            for _ in 0..200 {
+                let k = draw_weighted(&cum, &mut rng);
+                prop_assert!(k < weights.len());
+                prop_assert!(weights[k] > 0.0, "drew {k} of weight 0 from {weights:?}");
+            }
+        }
+    }
+
+    /// Draws follow the weights: 1 : 0 : 3 gives about a quarter and three quarters.
+    #[test]
+    fn weighted_draws_follow_the_weights() {
+        let cum = cumulative_weights(&[1.0, 0.0, 3.0]);
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let mut n = [0usize; 3];
+        for _ in 0..20_000 {
+            n[draw_weighted(&cum, &mut rng)] += 1;
+        }
+        assert_eq!(n[1], 0);
+        let share = n[2] as f64 / 20_000.0;
+        assert!((share - 0.75).abs() < 0.02, "{n:?}");
+    }
+
+    #[test]
+    fn priority_alpha_outside_its_range_is_refused() {
+        for a in [-0.5, 9.0, f64::NAN] {
+            let c = DistillConfig {
+                priority_alpha: a,
+                ..DistillConfig::default()
+            };
+            let e = c.validate().unwrap_err().to_string();
+            assert!(e.contains("priority_alpha"), "{a}: {e}");
+        }
+    }
 }

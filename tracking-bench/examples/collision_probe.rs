@@ -8,7 +8,8 @@
 //!     realistic-clutter 60 models/realistic.safetensors
 //! ```
 //!
-//! Categories: `target` (the vehicle flew into the person it follows), `other in view`
+//! Categories: `target in view` (the vehicle flew into the person it follows, who is in
+//! the frame), `target out of view` (the person it follows, beside or behind it), `other in view`
 //! (another person, within the camera's horizontal field of view at the collision: the
 //! vehicle could have seen them), `other out of view` (another person approaching from
 //! outside it), `prop or crash`.
@@ -36,9 +37,10 @@ fn main() -> anyhow::Result<()> {
     let radius = sc.collision_radius;
     let mut env = TrackingEnv::new(sc)?;
     let half_fov = (f64::from(env.camera_model().hfov_deg()) / 2.0).to_radians();
-    let mut counts = [0usize; 4];
-    const NAMES: [&str; 4] = [
-        "target",
+    let mut counts = [0usize; 5];
+    const NAMES: [&str; 5] = [
+        "target in view",
+        "target out of view",
         "other in view",
         "other out of view",
         "prop or crash",
@@ -66,13 +68,13 @@ fn main() -> anyhow::Result<()> {
             ));
             if info.collision {
                 let cat = if info.nearest_person >= radius {
-                    3
+                    4
                 } else if (rho - info.nearest_person).abs() < 1e-9 {
-                    0
+                    usize::from(info.target_pixels == 0)
                 } else if info.nearest_other.is_some_and(|(_, b)| b.abs() <= half_fov) {
-                    1
-                } else {
                     2
+                } else {
+                    3
                 };
                 counts[cat] += 1;
                 println!("episode {k} (seed {}): {}", base + k, NAMES[cat]);

@@ -301,6 +301,37 @@ fn distillation_anneals_its_learning_rate_over_the_run() {
     std::fs::remove_dir_all(dir).ok();
 }
 
+/// Prioritised replay (`priority_alpha`) repeats itself for one seed and trains on other
+/// minibatches than the uniform shuffle.
+#[test]
+fn prioritised_distillation_is_deterministic_and_not_uniform() {
+    use tracking_bench::train::{DistillRunConfig, distill};
+    let dir = tmp("distill-priority");
+    let sc_path = short_scenario(&dir, 30);
+    let run = |alpha: f64, tag: &str| {
+        let cfg_path = dir.join(format!("d-{tag}.toml"));
+        std::fs::write(
+            &cfg_path,
+            format!(
+                "scenario = {:?}\nnum_envs = 2\nthreads = 1\n[distill]\nnum_steps = 8\nminibatch_size = 4\nchunk_len = 4\nupdate_epochs = 2\nreplay_iterations = 2\ncheckpoint_every = 2\ntotal_iterations = 2\npriority_alpha = {alpha}\nseed = 5\n",
+                sc_path.display().to_string()
+            ),
+        )
+        .unwrap();
+        let cfg = DistillRunConfig::from_path(&cfg_path).unwrap();
+        assert_eq!(cfg.distill.priority_alpha, alpha);
+        distill(&cfg, &dir.join(format!("run-{tag}")), None, false)
+            .unwrap()
+            .iter()
+            .map(|m| m.policy_loss)
+            .collect::<Vec<f64>>()
+    };
+    let a = run(2.0, "a");
+    assert_eq!(a, run(2.0, "b"));
+    assert_ne!(a, run(0.0, "uniform"));
+    std::fs::remove_dir_all(dir).ok();
+}
+
 /// Batched evaluation flies the same episodes as one controller per episode.
 #[test]
 fn batched_evaluation_matches_single_episodes() {
