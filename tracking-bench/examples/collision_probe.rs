@@ -53,7 +53,7 @@ fn main() -> anyhow::Result<()> {
         loop {
             let a = ctrl.act(&env.control_input(&ctrl))?;
             let o = teacher.act(env.info());
-            let info = env.step(&a)?.info.clone();
+            let info = env.step(&a)?.info;
             let (rho, phi) = env.target_polar();
             window.push(format!(
                 "  step {:3}: command ({:+.2}, {:+.2}) teacher ({:+.2}, {:+.2}) target {rho:.2} m {phi:+.2} rad, {} px; other {}",
