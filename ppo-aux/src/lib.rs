@@ -25,6 +25,7 @@ pub mod gae;
 pub mod losses;
 pub mod metrics;
 pub mod optim;
+mod priority;
 pub mod run;
 pub mod trainer;
 pub mod vec_env;

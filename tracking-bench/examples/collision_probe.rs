@@ -18,6 +18,7 @@ use std::path::Path;
 
 use anyhow::{Context, bail};
 use tracking_baselines::learned::LearnedController;
+use tracking_bench::eval::Split;
 use tracking_env::{HighLevel, Oracle, Scenario, TrackingEnv};
 
 fn main() -> anyhow::Result<()> {
@@ -30,8 +31,7 @@ fn main() -> anyhow::Result<()> {
         .first()
         .map_or("models/realistic.safetensors", String::as_str);
     let sc = Scenario::load(scenario, None)?;
-    // The validation split's seeds (`tracking-bench eval --split validation`).
-    let base = sc.seed + 10_000;
+    let base = sc.seed + Split::Validation.offset();
     let mut ctrl = LearnedController::load(Path::new(model))?.for_scenario(&sc);
     let mut teacher = Oracle::for_scenario(&sc);
     let radius = sc.collision_radius;

@@ -16,6 +16,8 @@ use std::path::Path;
 
 use anyhow::{Context, bail};
 use rl_policy::{Actor, FastNet, Sampling, obs_to_tensor};
+use tracking_baselines::learned::{self, CommandScales};
+use tracking_bench::eval::Split;
 use tracking_env::{FrameStack, Scenario, TrackingEnv};
 
 fn main() -> anyhow::Result<()> {
@@ -28,9 +30,15 @@ fn main() -> anyhow::Result<()> {
         .first()
         .map_or("models/realistic.safetensors", String::as_str);
     let sc = Scenario::load(scenario, None)?;
-    let base = sc.seed + 10_000;
+    let base = sc.seed + Split::Validation.offset();
     let (net, sidecar) = FastNet::load(Path::new(model))?;
-    let stack = tracking_baselines::learned::frame_stack_of(&sidecar)?;
+    let stack = learned::frame_stack_of(&sidecar)?;
+    // The network's actions are fractions of the scales it learned at, flown at the
+    // scenario's (as `LearnedController::for_scenario`).
+    let (learned_at, flies_at) = (
+        CommandScales::from_sidecar(&sidecar)?,
+        CommandScales::of(&sc),
+    );
     if stack != FrameStack::PAPER {
         bail!("this probe reads three-frame models");
     }
@@ -73,7 +81,10 @@ fn main() -> anyhow::Result<()> {
                 bins[b].2 += pred;
                 bins[b].3 += truth as f64;
             }
-            let a = acted.actions;
+            let mut a = acted.actions;
+            if let Some(from) = learned_at {
+                from.convert(&flies_at, &mut a);
+            }
             if env.step(&a)?.info.end.is_some() {
                 break;
             }
