@@ -8,7 +8,9 @@ use rl_policy::{Actor, FastNet, Sampling};
 use serde::{Deserialize, Serialize};
 use tracking_env::episode::{EpisodeMetrics, run_batched};
 use tracking_env::error::{Error, Result};
-use tracking_env::{ControlInput, FrameStack, HighLevel, Scenario, Sensors};
+use tracking_env::{
+    ControlInput, DepthGuard, FrameStack, Guarded, HighLevel, Hover, Scenario, Sensors,
+};
 
 /// The shipped paper-method model's name (`models/learned.safetensors`).
 pub const DEFAULT_MODEL: &str = "learned";
@@ -271,11 +273,31 @@ impl LearnedController {
     /// [`evaluate`] with this controller's network, its actions converted to `scenario`'s
     /// scales when the checkpoint records its own.
     pub fn evaluate(&self, scenario: &Scenario, seeds: &[u64]) -> Result<Vec<EpisodeMetrics>> {
+        self.evaluate_guarded(scenario, seeds, None)
+    }
+
+    /// [`LearnedController::evaluate`] with every action capped by `guard` when one is
+    /// given (the batched form of [`tracking_env::Guarded`]: the same episodes).
+    pub fn evaluate_guarded(
+        &self,
+        scenario: &Scenario,
+        seeds: &[u64],
+        guard: Option<&DepthGuard>,
+    ) -> Result<Vec<EpisodeMetrics>> {
+        if let Some(g) = guard {
+            // The same checks as `Guarded::new`, before any episode runs.
+            Guarded::new(Hover, *g, scenario)?;
+        }
         let to = Some(CommandScales::of(scenario));
         let mut scratch = Vec::new();
         run_batched(scenario, seeds, EVAL_LANES, &mut |s| {
             let mut a = act_batch(&self.net, self.stack, s, &mut scratch)?;
             self.convert_to(to, &mut a);
+            if let Some(g) = guard {
+                for (sensors, pair) in s.iter().zip(a.chunks_exact_mut(2)) {
+                    g.limit(sensors, scenario.c_fb, pair)?;
+                }
+            }
             Ok(a)
         })
     }

@@ -5,13 +5,15 @@
 //! A new passive tracker is one file and one line in [`TRACKERS`] (it then exists both as
 //! a tracker, `track --tracker NAME`, and as a three-stage controller, `--controller
 //! NAME`); a new controller of another kind is one file and one line in [`CONTROLLERS`].
-//! Shipped networks are found by their file stem in `models/` ([`shipped_models`]).
+//! Shipped networks are found by their file stem in `models/` ([`shipped_models`]). Any of
+//! them followed by [`GUARD_SUFFIX`] (`realistic+guard`) flies behind the depth image's
+//! collision guard ([`DepthGuard`], its defaults).
 
 use std::path::{Path, PathBuf};
 
 use tracking_env::episode::{EpisodeMetrics, run_episode};
 use tracking_env::error::{Error, Result};
-use tracking_env::{HighLevel, Hover, Oracle, Scenario, TrackingEnv};
+use tracking_env::{DepthGuard, Guarded, HighLevel, Hover, Oracle, Scenario, TrackingEnv};
 
 use crate::learned::{LearnedController, shipped_model, shipped_models};
 use crate::mil::{MilImage, MilParams};
@@ -82,6 +84,9 @@ pub const CONTROLLERS: &[ControllerEntry] = &[
     },
 ];
 
+/// The suffix that puts a controller behind the [`DepthGuard`]: `kcf+guard`.
+pub const GUARD_SUFFIX: &str = "+guard";
+
 /// A controller, by name.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum ControllerSpec {
@@ -97,6 +102,13 @@ pub enum ControllerSpec {
         /// The checkpoint.
         path: PathBuf,
     },
+    /// Another controller behind the [`DepthGuard`] (its defaults).
+    Guarded {
+        /// Its name in reports: the other's with [`GUARD_SUFFIX`].
+        name: String,
+        /// The controller whose forward command is capped (never itself guarded).
+        inner: Box<ControllerSpec>,
+    },
 }
 
 impl std::fmt::Display for ControllerSpec {
@@ -111,6 +123,16 @@ impl std::str::FromStr for ControllerSpec {
     /// A built-in or tracker name, a shipped model's stem (`learned`, `distilled`), or a
     /// path to a `.safetensors` checkpoint.
     fn from_str(s: &str) -> Result<Self> {
+        if let Some(base) = s.strip_suffix(GUARD_SUFFIX) {
+            let inner: Self = base.parse()?;
+            if matches!(inner, Self::Guarded { .. }) {
+                return Err(Error::Config(format!("`{s}`: one guard is enough")));
+            }
+            return Ok(Self::Guarded {
+                name: s.to_string(),
+                inner: Box::new(inner),
+            });
+        }
         if let Some(e) = CONTROLLERS.iter().find(|e| e.name == s) {
             return Ok(Self::Builtin(e.name));
         }
@@ -126,7 +148,8 @@ impl std::str::FromStr for ControllerSpec {
                 path,
             }),
             Err(_) => Err(Error::Config(format!(
-                "unknown controller `{s}` (one of {}, or a .safetensors checkpoint)",
+                "unknown controller `{s}` (one of {}, or a .safetensors checkpoint; any of them \
+                 with `{GUARD_SUFFIX}` behind the depth guard)",
                 Self::names().join(", ")
             ))),
         }
@@ -151,7 +174,16 @@ impl ControllerSpec {
     pub fn name(&self) -> &str {
         match self {
             Self::Builtin(n) | Self::ThreeStage(n) => n,
-            Self::Model { name, .. } => name,
+            Self::Model { name, .. } | Self::Guarded { name, .. } => name,
+        }
+    }
+
+    /// The checkpoint of a network controller, guarded or not.
+    pub fn model_path(&self) -> Option<&Path> {
+        match self {
+            Self::Model { path, .. } => Some(path),
+            Self::Guarded { inner, .. } => inner.model_path(),
+            _ => None,
         }
     }
 
@@ -176,6 +208,12 @@ impl ControllerSpec {
             Self::Builtin(n) => CONTROLLERS.iter().find(|e| e.name == *n).map(|e| e.about),
             Self::ThreeStage(n) => TRACKERS.iter().find(|e| e.name == *n).map(|e| e.about),
             Self::Model { .. } => None,
+            Self::Guarded { inner, .. } => {
+                return format!(
+                    "{}, behind the depth image's collision guard",
+                    inner.about()
+                );
+            }
         }
         .map_or_else(
             || match self {
@@ -188,7 +226,14 @@ impl ControllerSpec {
 
     /// Whether it needs the simulator's true state (and so cannot fly a vehicle).
     pub fn privileged(&self) -> bool {
-        matches!(self, Self::Builtin("oracle"))
+        match self {
+            Self::Builtin(n) => CONTROLLERS
+                .iter()
+                .find(|e| e.name == *n)
+                .is_some_and(|e| (e.make)(&Scenario::default()).privileged()),
+            Self::Guarded { inner, .. } => inner.privileged(),
+            _ => false,
+        }
     }
 
     /// The controller for `scenario`'s limits (a network is loaded from its checkpoint:
@@ -206,6 +251,11 @@ impl ControllerSpec {
                 ThreeStageGains::for_scenario(scenario),
             ))),
             Self::Model { path, .. } => Ok(Box::new(Self::load(path)?.for_scenario(scenario))),
+            Self::Guarded { inner, .. } => Ok(Box::new(Guarded::new(
+                inner.build(scenario)?,
+                DepthGuard::default(),
+                scenario,
+            )?)),
         }
     }
 
@@ -241,8 +291,16 @@ impl ControllerSpec {
         seeds: &[u64],
         done: &mut dyn FnMut(&EpisodeMetrics),
     ) -> Result<Vec<EpisodeMetrics>> {
-        if let Self::Model { path, .. } = self {
-            let eps = Self::load(path)?.evaluate(scenario, seeds)?;
+        let network = match self {
+            Self::Model { path, .. } => Some((path, None)),
+            Self::Guarded { inner, .. } => match inner.as_ref() {
+                Self::Model { path, .. } => Some((path, Some(DepthGuard::default()))),
+                _ => None,
+            },
+            _ => None,
+        };
+        if let Some((path, guard)) = network {
+            let eps = Self::load(path)?.evaluate_guarded(scenario, seeds, guard.as_ref())?;
             eps.iter().for_each(&mut *done);
             return Ok(eps);
         }

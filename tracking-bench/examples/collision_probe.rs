@@ -1,11 +1,12 @@
-//! Where a controller's collisions come from: flies a model on a scenario's validation
+//! Where a controller's collisions come from: flies a controller (a model by name or path,
+//! `realistic+guard`, `oracle`: any `ControllerSpec`) on a scenario's validation
 //! seeds and sorts every collision by whom it was with and whether the vehicle could see
 //! them, printing the last steps before each (the controller's command against the
 //! privileged teacher's).
 //!
 //! ```sh
 //! cargo run --release -p tracking-bench --example collision_probe -- \
-//!     realistic-clutter 60 models/realistic.safetensors
+//!     realistic-clutter 60 realistic+guard
 //! ```
 //!
 //! Categories: `target in view` (the vehicle flew into the person it follows, who is in
@@ -14,25 +15,21 @@
 //! vehicle could have seen them), `other out of view` (another person approaching from
 //! outside it), `prop or crash`.
 
-use std::path::Path;
-
 use anyhow::{Context, bail};
-use tracking_baselines::learned::LearnedController;
+use tracking_baselines::ControllerSpec;
 use tracking_bench::eval::Split;
 use tracking_env::{HighLevel, Oracle, Scenario, TrackingEnv};
 
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let [scenario, episodes, rest @ ..] = args.as_slice() else {
-        bail!("usage: collision_probe SCENARIO EPISODES [MODEL.safetensors]");
+        bail!("usage: collision_probe SCENARIO EPISODES [CONTROLLER]");
     };
     let n: u64 = episodes.parse().context("EPISODES must be a number")?;
-    let model = rest
-        .first()
-        .map_or("models/realistic.safetensors", String::as_str);
+    let spec: ControllerSpec = rest.first().map_or("realistic", String::as_str).parse()?;
     let sc = Scenario::load(scenario, None)?;
     let base = sc.seed + Split::Validation.offset();
-    let mut ctrl = LearnedController::load(Path::new(model))?.for_scenario(&sc);
+    let mut ctrl = spec.build(&sc)?;
     let mut teacher = Oracle::for_scenario(&sc);
     let radius = sc.collision_radius;
     let mut env = TrackingEnv::new(sc)?;

@@ -60,7 +60,7 @@ fn vec_first_episodes(spec: &ControllerSpec, sc: &Scenario, lanes: usize, seed: 
 fn every_controller_flies_the_vector_env_as_one_env() {
     let sc = short();
     let seed = 40;
-    for name in ["oracle", "kcf", "mil", "hover"] {
+    for name in ["oracle", "kcf", "mil", "hover", "kcf+guard", "oracle+guard"] {
         let spec: ControllerSpec = name.parse().unwrap();
         let vec = vec_first_episodes(&spec, &sc, 3, seed);
         let mut env = TrackingEnv::new(sc.clone()).unwrap();
@@ -85,6 +85,13 @@ fn the_registry_names_every_controller_and_rejects_unknown_ones() {
         assert_eq!(spec.name(), n);
         assert_eq!(spec.privileged(), n == "oracle");
     }
+    // Both privileged built-ins say so (the node refuses them).
+    assert!(
+        "oracle-clear"
+            .parse::<ControllerSpec>()
+            .unwrap()
+            .privileged()
+    );
     let err = "no-such".parse::<ControllerSpec>().unwrap_err().to_string();
     assert!(err.contains("unknown controller `no-such`"), "{err}");
     let err = ControllerSpec::tracker("oracle")
@@ -96,4 +103,44 @@ fn the_registry_names_every_controller_and_rejects_unknown_ones() {
     let spec = ControllerSpec::model(std::path::Path::new("/no/such/model.safetensors")).unwrap();
     assert_eq!(spec.name(), "model");
     assert!(spec.build(&short()).is_err());
+}
+
+#[test]
+fn a_guarded_controller_is_named_for_its_inner_one_and_flies_as_its_wrapper() {
+    let spec: ControllerSpec = "realistic+guard".parse().unwrap();
+    assert_eq!(spec.name(), "realistic+guard");
+    assert!(!spec.privileged());
+    assert!(
+        spec.model_path()
+            .is_some_and(|p| p.ends_with("realistic.safetensors"))
+    );
+    assert!(
+        "oracle+guard"
+            .parse::<ControllerSpec>()
+            .unwrap()
+            .privileged()
+    );
+    assert_eq!(
+        "kcf+guard".parse::<ControllerSpec>().unwrap().model_path(),
+        None
+    );
+    for bad in ["kcf+guard+guard", "no-such+guard", "+guard"] {
+        assert!(bad.parse::<ControllerSpec>().is_err(), "{bad}");
+    }
+    // The batched network path (every lane's actions capped after the forward pass) flies
+    // the episodes of the wrapper flown one at a time.
+    let mut sc = Scenario::shipped("suite-distractors").unwrap().unwrap();
+    sc.step_limit = 150;
+    let seeds = [720_003, 720_004];
+    let batched = spec.episodes(&sc, &seeds, &mut |_| {}).unwrap();
+    let mut env = TrackingEnv::new(sc.clone()).unwrap();
+    let mut ctrl = spec.build(&sc).unwrap();
+    for (k, (&seed, b)) in seeds.iter().zip(&batched).enumerate() {
+        let one = run_episode(&mut env, ctrl.as_mut(), k, seed, None).unwrap();
+        assert_eq!(
+            (one.steps, one.tracked_steps, one.collision),
+            (b.steps, b.tracked_steps, b.collision),
+            "seed {seed}"
+        );
+    }
 }

@@ -204,6 +204,12 @@ impl TrackingNode {
                 "controller `{spec}` needs the simulator's true state and cannot fly from a camera"
             )));
         }
+        if matches!(spec, ControllerSpec::Guarded { .. }) {
+            return Err(Error::Config(format!(
+                "controller `{spec}` flies behind the depth guard, and the node receives no \
+                 depth image (only the colour stream)"
+            )));
+        }
         if matches!(spec, ControllerSpec::ThreeStage(_)) && config.initial_bbox.is_none() {
             return Err(Error::Config(format!(
                 "controller `{spec}` is a passive tracker: it needs the person picked on the \

@@ -224,7 +224,14 @@ fn a_failed_or_nan_forward_pass_holds_and_limits_always_hold() {
 
 #[test]
 fn bad_settings_and_privileged_or_missing_controllers_are_refused() {
-    for c in ["oracle", "no-such-model", "/tmp/missing.safetensors"] {
+    for c in [
+        "oracle",
+        "oracle-clear",
+        "no-such-model",
+        "/tmp/missing.safetensors",
+        // The node has the colour stream only: no depth for the guard.
+        "learned+guard",
+    ] {
         assert!(
             TrackingNode::new(NodeConfig {
                 controller: c.into(),

@@ -48,7 +48,7 @@ fn compare_command(
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     // A damaged or missing checkpoint fails here, before any episode runs.
     for s in &specs {
-        if let ControllerSpec::Model { path, .. } = s {
+        if let Some(path) = s.model_path() {
             LearnedController::load(path).with_context(|| format!("loading {}", path.display()))?;
         }
     }

@@ -46,7 +46,7 @@ fn episodes(
     threads: usize,
     tick: &(dyn Fn() + Sync),
 ) -> anyhow::Result<Vec<EpisodeMetrics>> {
-    if matches!(spec, ControllerSpec::Model { .. }) || threads <= 1 {
+    if spec.model_path().is_some() || threads <= 1 {
         return Ok(spec.episodes(sc, seeds, &mut |_| tick())?);
     }
     let chunk = seeds.len().div_ceil(threads);
@@ -105,7 +105,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .collect::<anyhow::Result<_>>()?;
     // A damaged or missing checkpoint, or a bad split, fails here, before any episode runs.
     for s in &specs {
-        if let ControllerSpec::Model { path, .. } = s {
+        if let Some(path) = s.model_path() {
             LearnedController::load(path).with_context(|| format!("loading {}", path.display()))?;
         }
     }
