@@ -21,8 +21,9 @@ use crate::error::{Error, Result};
 use crate::scenario::{ActionMode, Scenario};
 
 /// The guard's parameters. The defaults were chosen on the validation seeds of the
-/// realistic training family (`examples/guard_sweep.rs` in `tracking-bench`): the setting
-/// with no collision there and the highest mean SR.
+/// realistic training family (`examples/guard_sweep.rs` in `tracking-bench`): of the
+/// settings with no collision there (their mean SRs within 2 points of each other), the
+/// smallest hold distance, and the lowest gain at it: the guard that intervenes least.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct DepthGuard {
@@ -42,8 +43,8 @@ impl Default for DepthGuard {
     fn default() -> Self {
         Self {
             min_height: 0.5,
-            hold_distance: 2.0,
-            gain: 3.0,
+            hold_distance: 1.6,
+            gain: 4.0,
             min_points: 3,
         }
     }

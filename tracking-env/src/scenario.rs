@@ -246,7 +246,7 @@ impl Default for Scenario {
 
 /// The scenarios shipped inside the crate (name, TOML text): they load by name from any
 /// working directory, after `cargo install` too.
-pub const SHIPPED: [(&str, &str); 18] = [
+pub const SHIPPED: [(&str, &str); 19] = [
     ("train", include_str!("../scenarios/train.toml")),
     ("eval-25m", include_str!("../scenarios/eval-25m.toml")),
     (
@@ -312,6 +312,10 @@ pub const SHIPPED: [(&str, &str); 18] = [
     (
         "realistic-close",
         include_str!("../scenarios/realistic-close.toml"),
+    ),
+    (
+        "realistic-ground",
+        include_str!("../scenarios/realistic-ground.toml"),
     ),
 ];
 
