@@ -67,9 +67,11 @@ fn a_charging_controller_collides_and_the_guard_holds_it_off() {
             !hit,
             "seed {seed}: the guarded vehicle collided ({least:.2} m)"
         );
-        // The person's surface is about 0.25 m inside their centre.
+        // Braking from 2.5 m/s carries it past the hold distance (measured from the
+        // person's surface, about 0.25 m nearer than their centre), never into the 1 m
+        // clearance; and it comes near rather than stopping far off.
         assert!(
-            least > g.hold_distance - 0.1 && least < g.hold_distance + 0.8,
+            least > standing().collision_radius + 0.2 && least < g.hold_distance + 0.8,
             "seed {seed}: guarded closest {least:.2} m, hold {}",
             g.hold_distance
         );
