@@ -376,7 +376,13 @@ impl GroundTexture {
     /// A random ground for augmentation: grass with a random seed (three in four) or tiles
     /// of random size and colours.
     pub fn random(rng: &mut impl rand::Rng) -> Self {
-        if rng.random::<f32>() < 0.75 {
+        Self::random_with_tiles(rng, 0.25)
+    }
+
+    /// [`GroundTexture::random`] with tiles drawn with probability `tiles_share` (clamped to
+    /// [0, 1]) and grass otherwise; the same draws as `random` at 0.25.
+    pub fn random_with_tiles(rng: &mut impl rand::Rng, tiles_share: f32) -> Self {
+        if rng.random::<f32>() < 1.0 - tiles_share.clamp(0.0, 1.0) {
             GroundTexture::Grass { seed: rng.random() }
         } else {
             let mut c = || [rng.random::<u8>(), rng.random::<u8>(), rng.random::<u8>()];

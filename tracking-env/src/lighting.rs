@@ -23,6 +23,9 @@ pub struct Lighting {
     pub sky_brightness: [f32; 2],
     /// A new ground texture every episode (grass of a random seed, or random tiles).
     pub random_ground: bool,
+    /// With `random_ground`, the share of episodes whose ground is tiles of random size
+    /// and colours rather than grass.
+    pub tiles_share: f32,
 }
 
 impl Default for Lighting {
@@ -34,6 +37,7 @@ impl Default for Lighting {
             ambient: [0.1, 0.6],
             sky_brightness: [0.4, 1.1],
             random_ground: true,
+            tiles_share: 0.25,
         }
     }
 }
@@ -65,6 +69,12 @@ impl Lighting {
                 )));
             }
         }
+        if !(self.tiles_share.is_finite() && (0.0..=1.0).contains(&self.tiles_share)) {
+            return Err(Error::Config(format!(
+                "`lighting.tiles_share`: need 0 <= share <= 1, got {}",
+                self.tiles_share
+            )));
+        }
         Ok(())
     }
 
@@ -89,7 +99,9 @@ impl Lighting {
                 horizon: scale(sky.horizon),
                 zenith: scale(sky.zenith),
             },
-            ground: self.random_ground.then(|| GroundTexture::random(rng)),
+            ground: self
+                .random_ground
+                .then(|| GroundTexture::random_with_tiles(rng, self.tiles_share)),
         }
     }
 }
@@ -98,7 +110,7 @@ impl Lighting {
 mod tests {
     use super::*;
     use proptest::prelude::*;
-    use rand::SeedableRng;
+    use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
     proptest! {
@@ -124,6 +136,26 @@ mod tests {
             prop_assert!(elev >= e0 - 1e-3 && elev <= e0 + de + 1e-3, "{elev}");
             prop_assert!(a.light.ambient >= a0 && a.light.ambient <= a0 + da);
             prop_assert!(a.ground.is_some());
+        }
+    }
+
+    proptest! {
+        #[test]
+        fn the_tiles_share_sets_the_ground_and_a_quarter_is_the_old_draw(seed in any::<u64>()) {
+            let tiles = |share: f32| {
+                let cfg = Lighting { tiles_share: share, ..Lighting::default() };
+                cfg.sample(&mut ChaCha8Rng::seed_from_u64(seed)).ground
+            };
+            let all_tiles = matches!(tiles(1.0), Some(GroundTexture::Tiles { .. }));
+            let all_grass = matches!(tiles(0.0), Some(GroundTexture::Grass { .. }));
+            prop_assert!(all_tiles && all_grass);
+            // The default share draws exactly what `GroundTexture::random` draws.
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            // The five ranges' draws come first.
+            for _ in 0..5 {
+                let _: f32 = rng.random();
+            }
+            prop_assert_eq!(tiles(0.25), Some(GroundTexture::random(&mut rng)));
         }
     }
 
@@ -157,6 +189,13 @@ mod tests {
                     ..Lighting::default()
                 },
                 "sky",
+            ),
+            (
+                Lighting {
+                    tiles_share: 1.5,
+                    ..Lighting::default()
+                },
+                "tiles_share",
             ),
         ] {
             let e = bad.validate().unwrap_err().to_string();

@@ -246,7 +246,7 @@ impl Default for Scenario {
 
 /// The scenarios shipped inside the crate (name, TOML text): they load by name from any
 /// working directory, after `cargo install` too.
-pub const SHIPPED: [(&str, &str); 19] = [
+pub const SHIPPED: [(&str, &str); 20] = [
     ("train", include_str!("../scenarios/train.toml")),
     ("eval-25m", include_str!("../scenarios/eval-25m.toml")),
     (
@@ -316,6 +316,10 @@ pub const SHIPPED: [(&str, &str); 19] = [
     (
         "realistic-ground",
         include_str!("../scenarios/realistic-ground.toml"),
+    ),
+    (
+        "realistic-tiles",
+        include_str!("../scenarios/realistic-tiles.toml"),
     ),
 ];
 
