@@ -45,3 +45,38 @@ fn the_cli_rollout_prints_its_summary_line() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("short.toml"));
     std::fs::remove_dir_all(dir).ok();
 }
+
+#[test]
+fn a_guarded_name_takes_the_model_flag_and_one_guard_only() {
+    let dir = std::env::temp_dir().join(format!("tb-cli-guard-{}", std::process::id()));
+    let model = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../models/realistic.safetensors"
+    );
+    let run = |name: &str| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_tracking-bench"))
+            .args(["rollout", "--controller", name, "--model", model])
+            .args([
+                "--scenario",
+                "suite-single",
+                "--episodes",
+                "1",
+                "--seed",
+                "7",
+            ])
+            .arg("--out")
+            .arg(dir.join(name))
+            .output()
+            .unwrap()
+    };
+    let out = run("mine+guard");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let out = run("mine+guard+guard");
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("one guard is enough"));
+    std::fs::remove_dir_all(dir).ok();
+}

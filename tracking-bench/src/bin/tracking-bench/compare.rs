@@ -6,6 +6,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, bail};
 use tracking_baselines::learned::{DEFAULT_MODEL, DISTILLED_MODEL, shipped_model};
+use tracking_baselines::registry::GUARD_SUFFIX;
 use tracking_baselines::{ControllerSpec, LearnedController};
 use tracking_env::Scenario;
 
@@ -39,7 +40,7 @@ fn compare_command(
     }
     let specs: Vec<ControllerSpec> = controllers
         .iter()
-        .map(|c| match c.as_str() {
+        .map(|c| match c.strip_suffix(GUARD_SUFFIX).unwrap_or(c) {
             DEFAULT_MODEL => spec_with_model(c, model),
             DISTILLED_MODEL => spec_with_model(c, distilled),
             _ => spec_with_model(c, None),

@@ -4,6 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use tracking_baselines::ControllerSpec;
+use tracking_baselines::registry::GUARD_SUFFIX;
 use tracking_bench::rollout::{Recording, Summary, run_episode, write_metrics, write_recording};
 use tracking_env::{Scenario, TrackingEnv};
 
@@ -13,7 +14,8 @@ use crate::bar;
 #[derive(clap::Args)]
 pub struct Args {
     /// Which controller: oracle, kcf, mil, mil-grey, hover, a shipped model by name
-    /// (learned, distilled, ...) or a `.safetensors` checkpoint.
+    /// (learned, distilled, ...) or a `.safetensors` checkpoint; any of them with `+guard`
+    /// flies behind the depth guard (`realistic+guard`).
     #[arg(long, default_value = "oracle")]
     pub controller: String,
     /// Scenario: a shipped name (train, eval-25m, eval-25m-fixed-colours) or a TOML file.
@@ -84,11 +86,21 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 }
 
 /// The spec of a controller's name (`ControllerSpec`), with `--model` standing in for a
-/// network controller's checkpoint.
+/// network controller's checkpoint (behind the guard too, for a `+guard` name).
 pub(crate) fn spec_with_model(
     name: &str,
     model: Option<&std::path::Path>,
 ) -> anyhow::Result<ControllerSpec> {
+    if let (Some(_), Some(base)) = (model, name.strip_suffix(GUARD_SUFFIX)) {
+        let inner = spec_with_model(base, model)?;
+        if matches!(inner, ControllerSpec::Guarded { .. }) {
+            anyhow::bail!("`{name}`: one guard is enough");
+        }
+        return Ok(ControllerSpec::Guarded {
+            name: name.to_string(),
+            inner: Box::new(inner),
+        });
+    }
     match model {
         Some(path)
             if !matches!(
