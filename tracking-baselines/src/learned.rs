@@ -8,9 +8,7 @@ use rl_policy::{Actor, FastNet, Sampling};
 use serde::{Deserialize, Serialize};
 use tracking_env::episode::{EpisodeMetrics, run_batched};
 use tracking_env::error::{Error, Result};
-use tracking_env::{
-    ControlInput, DepthGuard, FrameStack, Guarded, HighLevel, Hover, Scenario, Sensors,
-};
+use tracking_env::{ControlInput, DepthGuard, FrameStack, HighLevel, Scenario, Sensors};
 
 /// The shipped paper-method model's name (`models/learned.safetensors`).
 pub const DEFAULT_MODEL: &str = "learned";
@@ -285,8 +283,7 @@ impl LearnedController {
         guard: Option<&DepthGuard>,
     ) -> Result<Vec<EpisodeMetrics>> {
         if let Some(g) = guard {
-            // The same checks as `Guarded::new`, before any episode runs.
-            Guarded::new(Hover, *g, scenario)?;
+            g.check_for(scenario)?;
         }
         let to = Some(CommandScales::of(scenario));
         let mut scratch = Vec::new();

@@ -35,7 +35,7 @@ pub struct DepthGuard {
     /// Forward speed allowed per metre beyond `hold_distance`, 1/s.
     pub gain: f64,
     /// How many obstacle points must lie within a distance before it counts (isolated
-    /// pixels, a depth sensor's speckle, are passed over).
+    /// pixels, a depth sensor's speckle, are passed over); 1 to [`DepthGuard::MAX_POINTS`].
     pub min_points: usize,
 }
 
@@ -51,6 +51,9 @@ impl Default for DepthGuard {
 }
 
 impl DepthGuard {
+    /// The largest `min_points` (the nearest points are kept on the stack, per step).
+    pub const MAX_POINTS: usize = 64;
+
     /// Checks that every parameter is finite and in range.
     pub fn validate(&self) -> Result<()> {
         let bad = |k: &str, why: String| Err(Error::Config(format!("guard.{k}: {why}")));
@@ -69,8 +72,27 @@ impl DepthGuard {
         if !(self.gain.is_finite() && self.gain > 0.0) {
             return bad("gain", format!("must be > 0, got {}", self.gain));
         }
-        if self.min_points == 0 {
-            return bad("min_points", "must be at least 1".into());
+        if !(1..=Self::MAX_POINTS).contains(&self.min_points) {
+            return bad(
+                "min_points",
+                format!(
+                    "must be in 1..={}, got {}",
+                    Self::MAX_POINTS,
+                    self.min_points
+                ),
+            );
+        }
+        Ok(())
+    }
+
+    /// [`DepthGuard::validate`], and that `scenario` has a forward command to cap (the
+    /// velocity action mode).
+    pub fn check_for(&self, scenario: &Scenario) -> Result<()> {
+        self.validate()?;
+        if scenario.action != ActionMode::Velocity {
+            return Err(Error::Config(
+                "the depth guard caps the forward command of the velocity action mode".into(),
+            ));
         }
         Ok(())
     }
@@ -90,7 +112,9 @@ impl DepthGuard {
         );
         let (near, far) = (model.config.near, model.config.far);
         let w = frame.width as usize;
-        let mut best = vec![f32::INFINITY; self.min_points];
+        let n = self.min_points.clamp(1, Self::MAX_POINTS);
+        let mut buf = [f32::INFINITY; Self::MAX_POINTS];
+        let best = &mut buf[..n];
         for (k, &d) in frame.depth.iter().enumerate() {
             if !(d > near && d < far) {
                 continue;
@@ -102,8 +126,8 @@ impl DepthGuard {
             }
             let r = p.x.hypot(p.y);
             // Insertion into the sorted list of the `min_points` nearest.
-            if r < best[self.min_points - 1] {
-                let mut i = self.min_points - 1;
+            if r < best[n - 1] {
+                let mut i = n - 1;
                 while i > 0 && best[i - 1] > r {
                     best[i] = best[i - 1];
                     i -= 1;
@@ -111,7 +135,7 @@ impl DepthGuard {
                 best[i] = r;
             }
         }
-        let r = best[self.min_points - 1];
+        let r = best[n - 1];
         r.is_finite().then_some(r as f64)
     }
 
@@ -157,12 +181,7 @@ impl<C: HighLevel> Guarded<C> {
     /// `inner` behind `guard` on `scenario`'s forward scale; a typed error for an invalid
     /// guard or a scenario in the motor action mode (there is no forward command to cap).
     pub fn new(inner: C, guard: DepthGuard, scenario: &Scenario) -> Result<Self> {
-        guard.validate()?;
-        if scenario.action != ActionMode::Velocity {
-            return Err(Error::Config(
-                "the depth guard caps the forward command of the velocity action mode".into(),
-            ));
-        }
+        guard.check_for(scenario)?;
         Ok(Self {
             inner,
             guard,

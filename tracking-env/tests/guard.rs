@@ -123,6 +123,10 @@ fn bad_settings_and_actions_are_typed_errors() {
             min_points: 0,
             ..DepthGuard::default()
         },
+        DepthGuard {
+            min_points: DepthGuard::MAX_POINTS + 1,
+            ..DepthGuard::default()
+        },
     ] {
         assert!(g.validate().is_err(), "{g:?}");
         assert!(Guarded::new(Hover, g, &sc).is_err());
