@@ -246,7 +246,7 @@ impl Default for Scenario {
 
 /// The scenarios shipped inside the crate (name, TOML text): they load by name from any
 /// working directory, after `cargo install` too.
-pub const SHIPPED: [(&str, &str); 20] = [
+pub const SHIPPED: [(&str, &str); 24] = [
     ("train", include_str!("../scenarios/train.toml")),
     ("eval-25m", include_str!("../scenarios/eval-25m.toml")),
     (
@@ -320,6 +320,22 @@ pub const SHIPPED: [(&str, &str); 20] = [
     (
         "realistic-tiles",
         include_str!("../scenarios/realistic-tiles.toml"),
+    ),
+    (
+        "realistic-walk-lit",
+        include_str!("../scenarios/realistic-walk-lit.toml"),
+    ),
+    (
+        "realistic-hairpin-lit",
+        include_str!("../scenarios/realistic-hairpin-lit.toml"),
+    ),
+    (
+        "realistic-crowd-lit",
+        include_str!("../scenarios/realistic-crowd-lit.toml"),
+    ),
+    (
+        "realistic-lookalike-lit",
+        include_str!("../scenarios/realistic-lookalike-lit.toml"),
     ),
 ];
 
