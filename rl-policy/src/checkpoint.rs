@@ -247,6 +247,78 @@ pub fn parse_tensors(
     Ok(out)
 }
 
+/// The element-wise mean of several checkpoints of one architecture (weights, log-std and
+/// batch-norm buffers; an optimiser's moments are left out), with the sidecar of the last
+/// one, its `extra` recording the sources under `averaged_from`. Each checkpoint's digest
+/// is checked; a different architecture or set of tensors is a typed error.
+pub fn average(paths: &[PathBuf]) -> Result<(BTreeMap<String, Tensor>, Sidecar)> {
+    let Some(last) = paths.last() else {
+        return Err(Error::Shape {
+            what: "checkpoints to average",
+            expected: "at least one".into(),
+            got: "none".into(),
+        });
+    };
+    let mut sum: BTreeMap<String, Tensor> = BTreeMap::new();
+    let mut first: Option<Sidecar> = None;
+    for path in paths {
+        let sidecar = read_sidecar(path)?;
+        let tensors = read_verified_tensors(path, &sidecar, &Device::Cpu)?;
+        let tensors: BTreeMap<String, Tensor> = tensors
+            .into_iter()
+            .filter(|(k, _)| !k.starts_with("optim."))
+            .collect();
+        match &first {
+            None => {
+                sum = tensors;
+                first = Some(sidecar);
+            }
+            Some(f) => {
+                if f.architecture != sidecar.architecture {
+                    return Err(ckpt_err(path, "a different architecture from the first"));
+                }
+                if !tensors.keys().eq(sum.keys()) {
+                    return Err(ckpt_err(path, "a different set of tensors from the first"));
+                }
+                for (k, t) in tensors {
+                    let acc = &sum[&k];
+                    if acc.dims() != t.dims() {
+                        return Err(ckpt_err(
+                            path,
+                            format!("{k} is {:?}, the first's {:?}", t.dims(), acc.dims()),
+                        ));
+                    }
+                    let added = (acc + t)?;
+                    sum.insert(k, added);
+                }
+            }
+        }
+    }
+    let n = paths.len() as f64;
+    let mean = sum
+        .into_iter()
+        .map(|(k, t)| Ok((k, (t / n)?)))
+        .collect::<Result<BTreeMap<_, _>>>()?;
+    let mut sidecar = read_sidecar(last)?;
+    let sources: Vec<serde_json::Value> = paths
+        .iter()
+        .map(|p| serde_json::Value::String(p.display().to_string()))
+        .collect();
+    match &mut sidecar.extra {
+        serde_json::Value::Object(m) => {
+            m.insert("averaged_from".into(), sources.into());
+        }
+        other => {
+            let mut m = serde_json::Map::new();
+            m.insert("trainer".into(), other.take());
+            m.insert("averaged_from".into(), sources.into());
+            *other = serde_json::Value::Object(m);
+        }
+    }
+    sidecar.weights_sha256 = None;
+    Ok((mean, sidecar))
+}
+
 /// Names of the batch-norm buffers in a checkpoint.
 pub const RUNNING_MEAN: &str = "enc.bn.running_mean";
 /// See [`RUNNING_MEAN`].

@@ -9,11 +9,13 @@
 //! - [`visualise`]: Figs. 9-13 from one episode;
 //! - [`ablate`]: Fig. 5's ablations at a fixed budget;
 //! - [`suite`]: the realistic benchmark suite, scored by SR, TR and CR;
-//! - [`rollout`]: recordings of episodes as pictures.
+//! - [`rollout`]: recordings of episodes as pictures;
+//! - [`average`]: a model as the mean of a run's checkpoints, batch norm re-estimated.
 //!
 //! The environment is [`tracking_env`]'s, the controllers [`tracking_baselines`]'.
 
 pub mod ablate;
+pub mod average;
 mod bars;
 pub mod compare;
 pub mod curve;

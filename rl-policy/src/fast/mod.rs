@@ -317,6 +317,61 @@ impl FastNet {
     pub fn running_stats(&self) -> (Vec<f32>, Vec<f32>) {
         lock(&self.engine.running).clone()
     }
+
+    /// Replaces the batch-norm running mean and variance (one value per encoder channel;
+    /// finite, variances not negative).
+    pub fn set_running_stats(&self, mean: &[f32], var: &[f32]) -> Result<()> {
+        let c = self.engine.cfg.encoder_channels;
+        if mean.len() != c || var.len() != c {
+            return Err(Error::Shape {
+                what: "batch-norm statistics",
+                expected: format!("{c} means and {c} variances"),
+                got: format!("{} and {}", mean.len(), var.len()),
+            });
+        }
+        if mean.iter().chain(var).any(|v| !v.is_finite()) || var.iter().any(|&v| v < 0.0) {
+            return Err(Error::NonFinite("batch-norm statistics"));
+        }
+        *lock(&self.engine.running) = (mean.to_vec(), var.to_vec());
+        *lock(&self.engine.cache) = FrameCache::default();
+        Ok(())
+    }
+
+    /// The batch-norm statistics of a population of observations: the plain mean over
+    /// `batches` (each `(B, F, C, H, W)`) of each batch's statistics (PyTorch's
+    /// `momentum=None`), where training keeps an exponential average with momentum 0.1 over
+    /// its last minibatches. The network's own running statistics are left as they were.
+    pub fn estimate_running_stats(&self, batches: &[Tensor]) -> Result<(Vec<f32>, Vec<f32>)> {
+        if batches.is_empty() {
+            return Err(Error::Shape {
+                what: "observation batches",
+                expected: "at least one".into(),
+                got: "none".into(),
+            });
+        }
+        let kept = self.running_stats();
+        let c = kept.0.len();
+        let (mut mean, mut var) = (vec![0f64; c], vec![0f64; c]);
+        let zeros = vec![0f32; c];
+        let result: Result<()> = batches.iter().try_for_each(|obs| {
+            // From zero, one training-mode pass leaves momentum x the batch's statistics.
+            self.set_running_stats(&zeros, &zeros)?;
+            self.forward(obs, BnMode::Train)?;
+            let (m, v) = self.running_stats();
+            for i in 0..c {
+                mean[i] += f64::from(m[i]) / BN_MOMENTUM;
+                var[i] += f64::from(v[i]) / BN_MOMENTUM;
+            }
+            Ok(())
+        });
+        self.set_running_stats(&kept.0, &kept.1)?;
+        result?;
+        let n = batches.len() as f64;
+        Ok((
+            mean.iter().map(|m| (m / n) as f32).collect(),
+            var.iter().map(|v| (v / n) as f32).collect(),
+        ))
+    }
 }
 
 impl Actor for FastNet {

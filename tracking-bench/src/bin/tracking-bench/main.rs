@@ -2,6 +2,7 @@
 //! One module per subcommand, each with its `Args` and `run`.
 
 mod ablate;
+mod average;
 mod bench;
 mod bench_iteration;
 mod compare;
@@ -57,6 +58,9 @@ enum Command {
     /// fitted cubic, time series), three six-step windows of O, sigmoid(Z) and W, and an
     /// animated GIF, under `--out`.
     Visualise(visualise::Args),
+    /// A model as the mean of checkpoints (weight averaging), its batch-norm statistics
+    /// optionally re-estimated over frames it flies itself on seeds no split uses.
+    Average(average::Args),
     /// Redraws a run's learning curve (with the update's diagnostics) from its
     /// `metrics.jsonl`, without training.
     Curve(curve::Args),
@@ -105,6 +109,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Compare(a) => compare::run(a),
         Command::Ablate(a) => ablate::run(a),
         Command::Visualise(a) => visualise::run(a),
+        Command::Average(a) => average::run(a),
         Command::Curve(a) => curve::run(a),
         Command::Eval(a) => eval::run(a),
         Command::Track(a) => track::run(a),
