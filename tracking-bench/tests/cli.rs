@@ -80,3 +80,57 @@ fn a_guarded_name_takes_the_model_flag_and_one_guard_only() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("one guard is enough"));
     std::fs::remove_dir_all(dir).ok();
 }
+
+#[test]
+fn average_writes_a_loadable_model_and_names_a_missing_checkpoint() {
+    let dir = std::env::temp_dir().join(format!("tb-cli-avg-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let model = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/learned.safetensors");
+    let out_path = dir.join("avg.safetensors");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_tracking-bench"))
+        .args(["average", "--checkpoints", model, model])
+        .args(["--recalibrate", "train", "--episodes", "1", "--out"])
+        .arg(&out_path)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("averaged=2 recalibrated_on=train episodes=1"),
+        "{stdout}"
+    );
+    // The mean of a checkpoint and itself is that checkpoint; only the batch-norm
+    // statistics are new.
+    let (orig, _) = rl_policy::FastNet::load(std::path::Path::new(model)).unwrap();
+    let (avg, sidecar) = rl_policy::FastNet::load(&out_path).unwrap();
+    use rl_policy::Policy;
+    let (a, b) = (orig.state_tensors(), avg.state_tensors());
+    for (name, t) in &a {
+        let same = t.flatten_all().unwrap().to_vec1::<f32>().unwrap()
+            == b[name].flatten_all().unwrap().to_vec1::<f32>().unwrap();
+        assert_eq!(same, !name.starts_with("enc.bn.running"), "{name}");
+    }
+    assert!(
+        sidecar.extra["recalibrated"]["observations"]
+            .as_u64()
+            .unwrap()
+            >= 128
+    );
+    // A missing checkpoint is an error naming it, and nothing is written.
+    let missing = dir.join("missing.safetensors");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_tracking-bench"))
+        .args(["average", "--checkpoints", model])
+        .arg(&missing)
+        .arg("--out")
+        .arg(dir.join("none.safetensors"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("missing"));
+    assert!(!dir.join("none.safetensors").exists());
+    std::fs::remove_dir_all(dir).ok();
+}
