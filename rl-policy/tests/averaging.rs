@@ -7,6 +7,7 @@ use candle_core::{DType, Device, Tensor};
 use rl_policy::checkpoint::{RUNNING_MEAN, RUNNING_VAR};
 use rl_policy::*;
 
+#[allow(dead_code)] // helpers shared with the other test files
 mod common;
 use common::*;
 

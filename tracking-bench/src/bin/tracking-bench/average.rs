@@ -26,20 +26,21 @@ pub struct Args {
 
 /// Runs the command.
 pub fn run(args: Args) -> anyhow::Result<()> {
+    let Args {
+        checkpoints,
+        recalibrate,
+        episodes,
+        out,
+    } = args;
     let how = Recalibration {
-        episodes: args.episodes,
+        episodes,
         ..Recalibration::default()
     };
-    let scenario = args
-        .recalibrate
+    let scenario = recalibrate
         .as_deref()
         .map(|s| Scenario::load(s, None))
         .transpose()?;
-    let report = average_checkpoints(
-        &args.checkpoints,
-        scenario.as_ref().map(|s| (s, &how)),
-        &args.out,
-    )?;
+    let report = average_checkpoints(&checkpoints, scenario.as_ref().map(|s| (s, &how)), &out)?;
     match report {
         Some(r) => {
             let range = |v: &[f32]| {
@@ -49,20 +50,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             };
             println!(
                 "averaged={} recalibrated_on={} episodes={} observations={} old/new mean {} var {} out={}",
-                args.checkpoints.len(),
+                checkpoints.len(),
                 r.scenario,
                 r.episodes,
                 r.observations,
                 range(&r.mean_ratio),
                 range(&r.var_ratio),
-                args.out.display()
+                out.display()
             );
         }
-        None => println!(
-            "averaged={} out={}",
-            args.checkpoints.len(),
-            args.out.display()
-        ),
+        None => println!("averaged={} out={}", checkpoints.len(), out.display()),
     }
     Ok(())
 }
