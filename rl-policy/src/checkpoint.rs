@@ -252,40 +252,30 @@ pub fn parse_tensors(
 /// one, its `extra` recording the sources under `averaged_from`. Each checkpoint's digest
 /// is checked; a different architecture or set of tensors is a typed error.
 pub fn average(paths: &[PathBuf]) -> Result<(BTreeMap<String, Tensor>, Sidecar)> {
-    let Some(last) = paths.last() else {
-        return Err(Error::Shape {
-            what: "checkpoints to average",
-            expected: "at least one".into(),
-            got: "none".into(),
-        });
-    };
     let mut sum: BTreeMap<String, Tensor> = BTreeMap::new();
-    let mut first: Option<Sidecar> = None;
+    let mut sidecar: Option<Sidecar> = None;
     for path in paths {
-        let sidecar = read_sidecar(path)?;
-        let tensors = read_verified_tensors(path, &sidecar, &Device::Cpu)?;
+        let this = read_sidecar(path)?;
+        let tensors = read_verified_tensors(path, &this, &Device::Cpu)?;
         let tensors: BTreeMap<String, Tensor> = tensors
             .into_iter()
             .filter(|(k, _)| !k.starts_with("optim."))
             .collect();
-        match &first {
-            None => {
-                sum = tensors;
-                first = Some(sidecar);
-            }
-            Some(f) => {
-                if f.architecture != sidecar.architecture {
-                    return Err(ckpt_err(path, "a different architecture from the first"));
+        match &sidecar {
+            None => sum = tensors,
+            Some(before) => {
+                if before.architecture != this.architecture {
+                    return Err(ckpt_err(path, "a different architecture from the others"));
                 }
                 if !tensors.keys().eq(sum.keys()) {
-                    return Err(ckpt_err(path, "a different set of tensors from the first"));
+                    return Err(ckpt_err(path, "a different set of tensors from the others"));
                 }
                 for (k, t) in tensors {
                     let acc = &sum[&k];
                     if acc.dims() != t.dims() {
                         return Err(ckpt_err(
                             path,
-                            format!("{k} is {:?}, the first's {:?}", t.dims(), acc.dims()),
+                            format!("{k} is {:?}, the others' {:?}", t.dims(), acc.dims()),
                         ));
                     }
                     let added = (acc + t)?;
@@ -293,13 +283,20 @@ pub fn average(paths: &[PathBuf]) -> Result<(BTreeMap<String, Tensor>, Sidecar)>
                 }
             }
         }
+        sidecar = Some(this);
     }
     let n = paths.len() as f64;
     let mean = sum
         .into_iter()
         .map(|(k, t)| Ok((k, (t / n)?)))
         .collect::<Result<BTreeMap<_, _>>>()?;
-    let mut sidecar = read_sidecar(last)?;
+    let Some(mut sidecar) = sidecar else {
+        return Err(Error::Shape {
+            what: "checkpoints to average",
+            expected: "at least one".into(),
+            got: "none".into(),
+        });
+    };
     let sources: Vec<serde_json::Value> = paths
         .iter()
         .map(|p| serde_json::Value::String(p.display().to_string()))

@@ -7,23 +7,8 @@ use candle_core::{DType, Device, Tensor};
 use rl_policy::checkpoint::{RUNNING_MEAN, RUNNING_VAR};
 use rl_policy::*;
 
-#[allow(dead_code)] // helpers shared with the other test files
 mod common;
 use common::*;
-
-fn small() -> TrackerNetConfig {
-    TrackerNetConfig {
-        image_size: 32,
-        encoder_channels: 4,
-        attention_hidden: 2,
-        temporal_channels: 4,
-        w_channels: 2,
-        feature_dim: 8,
-        actor_hidden: [8, 6],
-        critic_hidden: 4,
-        ..TrackerNetConfig::default()
-    }
-}
 
 struct Dir(PathBuf);
 

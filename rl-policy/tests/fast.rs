@@ -370,20 +370,6 @@ fn batch_one_matches_the_reference_and_one_thread_bit_for_bit() {
     }
 }
 
-fn small() -> TrackerNetConfig {
-    TrackerNetConfig {
-        image_size: 32,
-        encoder_channels: 4,
-        attention_hidden: 2,
-        temporal_channels: 4,
-        w_channels: 2,
-        feature_dim: 8,
-        actor_hidden: [8, 6],
-        critic_hidden: 4,
-        ..TrackerNetConfig::default()
-    }
-}
-
 /// Central differences of the probe loss along random directions in the parameters of one
 /// part of the network against the fused backward pass's directional derivative.
 fn finite_differences(mode: BnMode, part: &str) {

@@ -1,5 +1,8 @@
 //! Helpers shared by the fast engine's test files: random weights, observation batches
 //! and comparisons.
+//!
+//! Each test file uses some of them, so none is dead code in the files that do not.
+#![allow(dead_code)]
 
 use std::collections::HashMap;
 
@@ -125,4 +128,19 @@ pub fn rel(a: &[f32], b: &[f32], floor: f32) -> f32 {
         .fold(0.0, f32::max);
     let m = b.iter().map(|y| y.abs()).fold(0.0, f32::max).max(floor);
     d / m
+}
+
+/// A small architecture (32-pixel frames, a few channels) for tests that train or save.
+pub fn small() -> TrackerNetConfig {
+    TrackerNetConfig {
+        image_size: 32,
+        encoder_channels: 4,
+        attention_hidden: 2,
+        temporal_channels: 4,
+        w_channels: 2,
+        feature_dim: 8,
+        actor_hidden: [8, 6],
+        critic_hidden: 4,
+        ..TrackerNetConfig::default()
+    }
 }
