@@ -29,11 +29,17 @@ pub const FRAME_STACK_KEY: &str = "frame_stack";
 pub fn frame_stack_of(sidecar: &rl_policy::Sidecar) -> Result<FrameStack> {
     match sidecar.extra.get(FRAME_STACK_KEY) {
         None => Ok(FrameStack::PAPER),
-        Some(v) => serde_json::from_value(v.clone()).map_err(|e| {
-            Error::Config(format!(
-                "the sidecar's `{FRAME_STACK_KEY}` is malformed: {e}"
-            ))
-        }),
+        Some(v) => {
+            let stack: FrameStack = serde_json::from_value(v.clone()).map_err(|e| {
+                Error::Config(format!(
+                    "the sidecar's `{FRAME_STACK_KEY}` is malformed: {e}"
+                ))
+            })?;
+            stack
+                .validate()
+                .map_err(|e| Error::Config(format!("the sidecar's `{FRAME_STACK_KEY}`: {e}")))?;
+            Ok(stack)
+        }
     }
 }
 
@@ -156,7 +162,7 @@ pub fn act_batch(
     let n = stack.frames() * first.obs.first.rgb.len();
     scratch.resize(sensors.len() * n, 0);
     for (s, out) in sensors.iter().zip(scratch.chunks_mut(n)) {
-        s.obs.write_rgb_stacked(stack, out);
+        stack.write_rgb(s, out);
     }
     let t = rl_policy::obs_to_tensor(scratch, sensors.len(), net.input_shape(), net.device())?;
     let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);

@@ -123,6 +123,9 @@ fn is_paper_stack(s: &FrameStack) -> bool {
 /// The network must read the frames the stack gives.
 fn check_stack(path: &Path, stack: FrameStack, net: &TrackerNetConfig) -> Result<()> {
     stack
+        .validate()
+        .map_err(|e| cfg_err(path, format!("frame_stack.{e}")))?;
+    stack
         .check_frames(net.frames)
         .map_err(|e| cfg_err(path, format!("frame_stack and network.frames: {e}")))
 }

@@ -15,6 +15,7 @@ use target_walker::glam::DVec2;
 use crate::error::{Error, Result};
 use crate::frame_stack::FrameStack;
 use crate::labels::log_motion_in_depth;
+use crate::lighting::EpisodeLight;
 use crate::parts::{Parts, body_primitives};
 use crate::people::Crowd;
 use crate::props::Prop;
@@ -173,6 +174,8 @@ pub struct TrackingEnv {
     n_static: usize,
     /// The props drawn for this episode (`random_props`).
     drawn_props: Vec<Prop>,
+    /// The light, sky and ground this episode drew, with a scenario's `[lighting]`.
+    light: Option<EpisodeLight>,
     /// The distractors, if the scenario has any.
     crowd: Option<Crowd>,
     /// Camera effects of the episode: exposure gain, scratch buffer, noise seed.
@@ -247,6 +250,7 @@ impl TrackingEnv {
         Ok(Self {
             n_static: scene.primitives.len(),
             drawn_props: Vec::new(),
+            light: None,
             crowd,
             gain: 1.0,
             effect_buf: Vec::new(),
@@ -333,6 +337,12 @@ impl TrackingEnv {
         self.done
     }
 
+    /// The light, sky and ground the current episode drew (a scenario with `[lighting]`;
+    /// `None` without one, where the scene keeps its defaults).
+    pub fn episode_light(&self) -> Option<&EpisodeLight> {
+        self.light.as_ref()
+    }
+
     /// The current observation.
     pub fn observation(&self) -> Observation<'_> {
         let i = self.newest;
@@ -367,6 +377,7 @@ impl TrackingEnv {
             || self.scenario.start_bearing_max_deg > 0.0
             || self.scenario.start_distance_jitter > 0.0;
         let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x0119_4e7c_a3e7_a5b1);
+        self.light = None;
         if let Some(l) = &self.scenario.lighting {
             let e = l.sample(&mut rng);
             self.scene.light = e.light;
@@ -374,6 +385,7 @@ impl TrackingEnv {
             if let Some(g) = e.ground {
                 self.camera.set_ground(g)?;
             }
+            self.light = Some(e);
         } else {
             self.scene.light = Light::default();
             self.scene.sky = Sky::default();

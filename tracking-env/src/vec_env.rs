@@ -76,17 +76,20 @@ impl Group<'_> {
                         self.rewards[k] = s.reward as f32;
                         self.term[k] = s.terminated;
                         self.trunc[k] = s.truncated;
-                        if s.terminated || s.truncated {
-                            s.obs
-                                .write_rgb_stacked(stack, &mut self.fin[k * ol..(k + 1) * ol]);
-                            self.final_infos[k] = s.info;
+                        let info = s.info;
+                        if self.term[k] || self.trunc[k] {
+                            stack.write_rgb(
+                                &slot.env.sensors(),
+                                &mut self.fin[k * ol..(k + 1) * ol],
+                            );
+                            self.final_infos[k] = info;
                             slot.episodes += 1;
                             slot.env.reset(episode_seed(seed, i, slot.episodes))?;
                         }
                     }
                 }
+                stack.write_rgb(&slot.env.sensors(), o);
                 let ob = slot.env.observation();
-                ob.write_rgb_stacked(stack, o);
                 ob.write_masks_stacked(stack, &mut self.masks[k * ml..(k + 1) * ml]);
                 ob.write_log_motion_in_depth(&mut self.mid[k * dl..(k + 1) * dl]);
                 Ok(())

@@ -1,0 +1,95 @@
+//! [`GroundFill`]: the ground of a frame painted one colour, found from the depth image.
+//!
+//! A pixel is ground when the point its depth puts in the world lies lower than
+//! [`GroundFill::min_height`] above the ground plane, with the camera placed by the
+//! attitude and altitude estimates (as the [`crate::DepthGuard`] does). What stands on the
+//! ground (people, trunks, posts, boxes) and the sky keep their colours. The paper's network
+//! reads RGB only; with a fill the ground's texture (grass, tiles of any colour) no longer
+//! reaches it, and its colours cannot be taken for a person's clothes.
+
+use cam_render::glam::{Quat, Vec3};
+use cam_render::{CameraModel, Frame};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+
+/// Paints the ground of the frames a network reads with one colour.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GroundFill {
+    /// Points lower than this above the ground plane are ground, m. It also absorbs the
+    /// error of keying older frames with the newest attitude (the rotation over two
+    /// control steps).
+    pub min_height: f32,
+    /// Beyond this horizontal distance the height allowed grows in proportion (a small
+    /// attitude error moves far ground points further up or down), m.
+    pub near_range: f32,
+    /// The colour the ground gets (sRGB).
+    pub colour: [u8; 3],
+}
+
+impl Default for GroundFill {
+    fn default() -> Self {
+        Self {
+            min_height: 0.3,
+            near_range: 6.0,
+            colour: [128, 128, 128],
+        }
+    }
+}
+
+impl GroundFill {
+    /// Checks that the heights are finite and positive.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.min_height.is_finite() && self.min_height > 0.0) {
+            return Err(Error::Config(format!(
+                "ground.min_height: must be > 0, got {}",
+                self.min_height
+            )));
+        }
+        if !(self.near_range.is_finite() && self.near_range > 0.0) {
+            return Err(Error::Config(format!(
+                "ground.near_range: must be > 0, got {}",
+                self.near_range
+            )));
+        }
+        Ok(())
+    }
+
+    /// Writes `frame`'s RGB into `out` (`width * height * 3` bytes) with its ground
+    /// pixels painted, the camera at `altitude` (m) with body `attitude`
+    /// (`[x, y, z, w]`). Depths outside the camera's `(near, far)` (the sky) are kept.
+    pub fn write(
+        &self,
+        camera: &CameraModel,
+        attitude: [f32; 4],
+        altitude: f32,
+        frame: &Frame,
+        out: &mut [u8],
+    ) {
+        out.copy_from_slice(&frame.rgb);
+        let [x, y, z, w] = attitude;
+        let pose = camera.pose(
+            Vec3::new(0.0, 0.0, altitude),
+            Quat::from_xyzw(x, y, z, w).normalize(),
+        );
+        // The ray through (u, v) is affine in the pixel coordinates; only its vertical and
+        // horizontal parts are needed.
+        let (o, d00) = camera.pixel_ray(&pose, 0.0, 0.0);
+        let du = camera.pixel_ray(&pose, 1.0, 0.0).1 - d00;
+        let dv = camera.pixel_ray(&pose, 0.0, 1.0).1 - d00;
+        let (near, far) = (camera.config.near, camera.config.far);
+        let w = frame.width as usize;
+        for (k, &d) in frame.depth.iter().enumerate() {
+            if !(d > near && d < far) {
+                continue;
+            }
+            let (u, v) = ((k % w) as f32 + 0.5, (k / w) as f32 + 0.5);
+            let p = o + (d00 + du * u + dv * v) * d;
+            let r = p.x.hypot(p.y);
+            if p.z < self.min_height * (r / self.near_range).max(1.0) {
+                out[3 * k..3 * k + 3].copy_from_slice(&self.colour);
+            }
+        }
+    }
+}
