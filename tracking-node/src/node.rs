@@ -290,6 +290,13 @@ impl TrackingNode {
         let learned_at = CommandScales::from_sidecar(&sidecar).map_err(at)?;
         let stack = tracking_baselines::learned::frame_stack_of(&sidecar).map_err(at)?;
         stack.check_frames(net.config().frames).map_err(at)?;
+        if stack.ground.is_some() {
+            return Err(Error::Config(format!(
+                "{}: the network reads frames with their ground painted from a depth image, \
+                 and the node receives no depth image (only the colour stream)",
+                path.display()
+            )));
+        }
         Ok(Brain::Network {
             net: Box::new(net),
             scratch: Vec::new(),

@@ -249,6 +249,44 @@ fn bad_settings_and_privileged_or_missing_controllers_are_refused() {
         .is_err(),
         "a tracker needs the person picked"
     );
+    // A network that reads ground-filled frames needs the depth image too.
+    let dir = std::env::temp_dir().join("tracking-node-filled-model");
+    std::fs::create_dir_all(&dir).unwrap();
+    let model = dir.join("filled.safetensors");
+    rl_policy::FastNet::new(rl_policy::TrackerNetConfig::default(), 1)
+        .unwrap()
+        .to_reference()
+        .unwrap()
+        .save_with(
+            &model,
+            0,
+            1,
+            &Default::default(),
+            serde_json::json!({ "frame_stack": { "ground": {} } }),
+        )
+        .unwrap();
+    let e = TrackingNode::new(NodeConfig {
+        controller: model.display().to_string(),
+        ..NodeConfig::default()
+    })
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("depth image"), "{e}");
+    let plain = dir.join("plain.safetensors");
+    rl_policy::FastNet::new(rl_policy::TrackerNetConfig::default(), 1)
+        .unwrap()
+        .to_reference()
+        .unwrap()
+        .save(&plain, 0, 1)
+        .unwrap();
+    assert!(
+        TrackingNode::new(NodeConfig {
+            controller: plain.display().to_string(),
+            ..NodeConfig::default()
+        })
+        .is_ok(),
+        "the same network without the fill flies"
+    );
     let mut bad = NodeConfig::default();
     bad.limits.max_speed = f64::NAN;
     assert!(matches!(TrackingNode::new(bad), Err(Error::Config(_))));
