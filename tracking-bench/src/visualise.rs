@@ -10,7 +10,7 @@ use plotters::prelude::*;
 use rl_policy::{Actor, BnMode, FastNet};
 use serde::Serialize;
 
-use tracking_env::{Scenario, TrackingEnv};
+use tracking_env::{FrameStack, Scenario, TrackingEnv};
 
 use crate::error::{Error, Result};
 
@@ -38,18 +38,23 @@ pub struct VisStep {
     pub target: (f64, f64),
 }
 
-/// Flies one deterministic episode with `net`, keeping what the figures need.
-pub fn record(net: &FastNet, scenario: &Scenario, seed: u64) -> Result<Vec<VisStep>> {
+/// Flies one deterministic episode with `net` fed `stack`'s frames (the one its sidecar
+/// records), keeping what the figures need.
+pub fn record(
+    net: &FastNet,
+    stack: FrameStack,
+    scenario: &Scenario,
+    seed: u64,
+) -> Result<Vec<VisStep>> {
     let mut env = TrackingEnv::new(scenario.clone())?;
     env.reset(seed)?;
     let rho_d = scenario.reward.rho_d;
     let mut obs = Vec::new();
     let mut out = Vec::new();
     loop {
-        let o = env.observation();
-        let n = o.frames[0].rgb.len();
-        obs.resize(3 * n, 0);
-        o.write_rgb(&mut obs);
+        let n = env.frame().rgb.len();
+        obs.resize(stack.frames() * n, 0);
+        stack.write_rgb(&env.sensors(), &mut obs);
         let t = rl_policy::obs_to_tensor(&obs, 1, net.input_shape(), net.device())?;
         let (mean, z, w) = outputs(net, &t)?;
         let action: Vec<f32> = mean.iter().map(|a| a.clamp(-1.0, 1.0)).collect();

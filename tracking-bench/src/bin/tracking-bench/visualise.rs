@@ -42,9 +42,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
     };
     let seed = seed.unwrap_or(sc.seed + tracking_bench::eval::Split::Test.offset());
-    let (net, _) =
+    let (net, sidecar) =
         rl_policy::FastNet::load(&model).with_context(|| format!("loading {}", model.display()))?;
-    let steps = record(&net, &sc, seed)?;
+    let stack = tracking_baselines::learned::frame_stack_of(&sidecar)
+        .with_context(|| format!("reading {}", model.display()))?;
+    let steps = record(&net, stack, &sc, seed)?;
     let mut env = TrackingEnv::new(sc.clone())?;
     env.reset(seed)?;
     let size = (sc.camera.width, sc.camera.height);
