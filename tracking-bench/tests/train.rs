@@ -426,6 +426,27 @@ fn the_shipped_models_match_their_configs_and_name_their_seeds() {
         tracking_baselines::learned::CommandScales::of(&suite)
     );
     sides.push(r);
+    // Its ground-filled variant: the same stages with `frame_stack.ground`.
+    let fill = tracking_bench::train::DistillRunConfig::from_path(&PathBuf::from(format!(
+        "{root}/models/realistic-fill.toml"
+    )))
+    .unwrap();
+    assert_eq!(
+        std::fs::read(format!("{root}/models/realistic-fill.toml")).unwrap(),
+        std::fs::read(format!(
+            "{root}/tracking-bench/configs/realistic-fill-dagger-stage3.toml"
+        ))
+        .unwrap()
+    );
+    let f = side("realistic-fill");
+    let fc: ppo_aux::DistillConfig =
+        serde_json::from_value(f["extra"]["distill"]["config"].clone()).unwrap();
+    assert_eq!(fc, fill.distill);
+    let stack: tracking_env::FrameStack =
+        serde_json::from_value(f["extra"]["frame_stack"].clone()).unwrap();
+    assert_eq!(stack, fill.frame_stack);
+    assert!(stack.ground.is_some());
+    sides.push(f);
     for s in &sides {
         let ev = &s["extra"]["evaluation"];
         for key in ["train/validation", "train/test", "eval-25m/test"] {

@@ -87,7 +87,7 @@ fn the_vectorised_env_writes_the_filled_stack() {
         .unwrap()
         .with_frame_stack(filled());
     let ol = venv.spec().obs_len();
-    let mut single = TrackingEnv::new(sc.clone()).unwrap();
+    let mut single = TrackingEnv::new(sc).unwrap();
     single.reset(episode_seed(3, 0, 0)).unwrap();
     let s = venv.reset(3).unwrap();
     let mut want = vec![0u8; ol];
