@@ -80,15 +80,22 @@ impl GroundFill {
         let dv = camera.pixel_ray(&pose, 0.0, 1.0).1 - d00;
         let (near, far) = (camera.config.near, camera.config.far);
         let w = frame.width as usize;
-        for (k, &d) in frame.depth.iter().enumerate() {
-            if !(d > near && d < far) {
-                continue;
-            }
-            let (u, v) = ((k % w) as f32 + 0.5, (k / w) as f32 + 0.5);
-            let p = o + (d00 + du * u + dv * v) * d;
-            let r = p.x.hypot(p.y);
-            if p.z < self.min_height * (r / self.near_range).max(1.0) {
-                out[3 * k..3 * k + 3].copy_from_slice(&self.colour);
+        for (y, row) in frame.depth.chunks_exact(w).enumerate() {
+            let v = y as f32 + 0.5;
+            for (x, &d) in row.iter().enumerate() {
+                if !(d > near && d < far) {
+                    continue;
+                }
+                let u = x as f32 + 0.5;
+                let p = o + (d00 + du * u + dv * v) * d;
+                // Below `min_height` a point is ground at any range (the allowed height
+                // only grows); the range is needed for the few points above it.
+                let ground = p.z < self.min_height
+                    || p.z < self.min_height * (p.x.hypot(p.y) / self.near_range).max(1.0);
+                if ground {
+                    let k = 3 * (y * w + x);
+                    out[k..k + 3].copy_from_slice(&self.colour);
+                }
             }
         }
     }
