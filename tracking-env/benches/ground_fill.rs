@@ -22,7 +22,10 @@ fn bench(c: &mut Criterion) {
     let mut out = vec![0u8; 3 * env.frame().rgb.len()];
     let mut g = c.benchmark_group("ground_fill");
     g.throughput(Throughput::Elements(1));
-    for (name, stack) in [("plain_3x64x64", FrameStack::PAPER), ("filled_3x64x64", filled)] {
+    for (name, stack) in [
+        ("plain_3x64x64", FrameStack::PAPER),
+        ("filled_3x64x64", filled),
+    ] {
         g.bench_function(name, |b| {
             b.iter(|| {
                 stack.write_rgb(black_box(&env.sensors()), &mut out);
