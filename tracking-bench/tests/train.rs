@@ -402,51 +402,40 @@ fn the_shipped_models_match_their_configs_and_name_their_seeds() {
         serde_json::from_value(g["extra"]["distill"]["config"].clone()).unwrap();
     assert_eq!(dc, dagger.distill);
     sides.push(g);
-    // The realistic model: stage 3 of DAgger on the realistic family, at the suite's scales.
-    let realistic = tracking_bench::train::DistillRunConfig::from_path(&PathBuf::from(format!(
-        "{root}/models/realistic.toml"
-    )))
-    .unwrap();
-    assert_eq!(
-        std::fs::read(format!("{root}/models/realistic.toml")).unwrap(),
-        std::fs::read(format!(
-            "{root}/tracking-bench/configs/realistic-dagger-stage3.toml"
-        ))
-        .unwrap()
-    );
-    let r = side("realistic");
-    let rc: ppo_aux::DistillConfig =
-        serde_json::from_value(r["extra"]["distill"]["config"].clone()).unwrap();
-    assert_eq!(rc, realistic.distill);
-    let scales: tracking_baselines::learned::CommandScales =
-        serde_json::from_value(r["extra"]["command_scales"].clone()).unwrap();
+    // The realistic model (stage 3 of DAgger on the realistic family, at the suite's
+    // scales) and its ground-filled variant (the same stages with `frame_stack.ground`).
     let suite = tracking_env::Scenario::load("suite-single", None).unwrap();
-    assert_eq!(
-        scales,
-        tracking_baselines::learned::CommandScales::of(&suite)
-    );
-    sides.push(r);
-    // Its ground-filled variant: the same stages with `frame_stack.ground`.
-    let fill = tracking_bench::train::DistillRunConfig::from_path(&PathBuf::from(format!(
-        "{root}/models/realistic-fill.toml"
-    )))
-    .unwrap();
-    assert_eq!(
-        std::fs::read(format!("{root}/models/realistic-fill.toml")).unwrap(),
-        std::fs::read(format!(
-            "{root}/tracking-bench/configs/realistic-fill-dagger-stage3.toml"
-        ))
-        .unwrap()
-    );
-    let f = side("realistic-fill");
-    let fc: ppo_aux::DistillConfig =
-        serde_json::from_value(f["extra"]["distill"]["config"].clone()).unwrap();
-    assert_eq!(fc, fill.distill);
-    let stack: tracking_env::FrameStack =
-        serde_json::from_value(f["extra"]["frame_stack"].clone()).unwrap();
-    assert_eq!(stack, fill.frame_stack);
-    assert!(stack.ground.is_some());
-    sides.push(f);
+    for (model, config, filled) in [
+        ("realistic", "realistic-dagger-stage3", false),
+        ("realistic-fill", "realistic-fill-dagger-stage3", true),
+    ] {
+        let toml = format!("{root}/models/{model}.toml");
+        let cfg =
+            tracking_bench::train::DistillRunConfig::from_path(&PathBuf::from(&toml)).unwrap();
+        assert_eq!(
+            std::fs::read(&toml).unwrap(),
+            std::fs::read(format!("{root}/tracking-bench/configs/{config}.toml")).unwrap(),
+            "models/{model}.toml is configs/{config}.toml byte for byte"
+        );
+        let s = side(model);
+        let dc: ppo_aux::DistillConfig =
+            serde_json::from_value(s["extra"]["distill"]["config"].clone()).unwrap();
+        assert_eq!(dc, cfg.distill, "{model}");
+        let scales: tracking_baselines::learned::CommandScales =
+            serde_json::from_value(s["extra"]["command_scales"].clone()).unwrap();
+        assert_eq!(
+            scales,
+            tracking_baselines::learned::CommandScales::of(&suite),
+            "{model}"
+        );
+        let stack = tracking_baselines::learned::frame_stack_of(
+            &serde_json::from_value(s.clone()).unwrap(),
+        )
+        .unwrap();
+        assert_eq!(stack, cfg.frame_stack, "{model}");
+        assert_eq!(stack.ground.is_some(), filled, "{model}");
+        sides.push(s);
+    }
     for s in &sides {
         let ev = &s["extra"]["evaluation"];
         for key in ["train/validation", "train/test", "eval-25m/test"] {

@@ -9,6 +9,7 @@
 //! Python.
 
 use cam_render::CameraModel;
+use cam_render::glam::{Quat, Vec3};
 use quad_dynamics::math::UnitQuat;
 
 use crate::env::{Observation, StepInfo, TrackingEnv};
@@ -39,6 +40,17 @@ impl Sensors<'_> {
     /// The newest frame.
     pub fn frame(&self) -> &cam_render::Frame {
         self.obs.frames[2]
+    }
+
+    /// The camera's pose from the attitude and altitude estimates, the vehicle
+    /// horizontally at the origin: what puts a depth pixel in the world relative to it.
+    pub fn camera_pose(&self) -> cam_render::CameraPose {
+        let q = self.attitude.quaternion();
+        let attitude = Quat::from_xyzw(q.i as f32, q.j as f32, q.k as f32, q.w as f32);
+        self.camera.pose(
+            Vec3::new(0.0, 0.0, self.altitude as f32),
+            attitude.normalize(),
+        )
     }
 }
 

@@ -52,11 +52,10 @@ impl FrameStack {
             sensors.obs.write_rgb_stacked(*self, out);
             return;
         };
-        let q = sensors.attitude.quaternion();
-        let attitude = [q.i as f32, q.j as f32, q.k as f32, q.w as f32];
+        let pose = sensors.camera_pose();
         let n = sensors.obs.frames[0].rgb.len();
         for (f, o) in sensors.obs.stacked(*self).zip(out.chunks_mut(n)) {
-            fill.write(sensors.camera, attitude, sensors.altitude as f32, f, o);
+            fill.write(sensors.camera, &pose, f, o);
         }
     }
 

@@ -7,8 +7,7 @@
 //! reads RGB only; with a fill the ground's texture (grass, tiles of any colour) no longer
 //! reaches it, and its colours cannot be taken for a person's clothes.
 
-use cam_render::glam::{Quat, Vec3};
-use cam_render::{CameraModel, Frame};
+use cam_render::{CameraModel, CameraPose, Frame};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
@@ -57,27 +56,16 @@ impl GroundFill {
     }
 
     /// Writes `frame`'s RGB into `out` (`width * height * 3` bytes) with its ground
-    /// pixels painted, the camera at `altitude` (m) with body `attitude`
-    /// (`[x, y, z, w]`). Depths outside the camera's `(near, far)` (the sky) are kept.
-    pub fn write(
-        &self,
-        camera: &CameraModel,
-        attitude: [f32; 4],
-        altitude: f32,
-        frame: &Frame,
-        out: &mut [u8],
-    ) {
+    /// pixels painted, the camera at `pose` above the ground plane `z = 0`
+    /// ([`crate::Sensors::camera_pose`]). Depths outside the camera's `(near, far)` (the
+    /// sky) are kept.
+    pub fn write(&self, camera: &CameraModel, pose: &CameraPose, frame: &Frame, out: &mut [u8]) {
         out.copy_from_slice(&frame.rgb);
-        let [x, y, z, w] = attitude;
-        let pose = camera.pose(
-            Vec3::new(0.0, 0.0, altitude),
-            Quat::from_xyzw(x, y, z, w).normalize(),
-        );
         // The ray through (u, v) is affine in the pixel coordinates; only its vertical and
         // horizontal parts are needed.
-        let (o, d00) = camera.pixel_ray(&pose, 0.0, 0.0);
-        let du = camera.pixel_ray(&pose, 1.0, 0.0).1 - d00;
-        let dv = camera.pixel_ray(&pose, 0.0, 1.0).1 - d00;
+        let (o, d00) = camera.pixel_ray(pose, 0.0, 0.0);
+        let du = camera.pixel_ray(pose, 1.0, 0.0).1 - d00;
+        let dv = camera.pixel_ray(pose, 0.0, 1.0).1 - d00;
         let (near, far) = (camera.config.near, camera.config.far);
         let w = frame.width as usize;
         for (y, row) in frame.depth.chunks_exact(w).enumerate() {

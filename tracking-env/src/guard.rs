@@ -13,7 +13,6 @@
 //! exactly as without it. What it cannot see (a person walking in from outside the 60
 //! degree view) it cannot avoid.
 
-use cam_render::glam::{Quat, Vec3};
 use serde::{Deserialize, Serialize};
 
 use crate::controller::{ControlInput, HighLevel, Sensors};
@@ -104,12 +103,7 @@ impl DepthGuard {
     pub fn nearest(&self, sensors: &Sensors<'_>) -> Option<f64> {
         let frame = sensors.frame();
         let model = sensors.camera;
-        let q = sensors.attitude.quaternion();
-        let attitude = Quat::from_xyzw(q.i as f32, q.j as f32, q.k as f32, q.w as f32);
-        let pose = model.pose(
-            Vec3::new(0.0, 0.0, sensors.altitude as f32),
-            attitude.normalize(),
-        );
+        let pose = sensors.camera_pose();
         let (near, far) = (model.config.near, model.config.far);
         let w = frame.width as usize;
         let n = self.min_points.clamp(1, Self::MAX_POINTS);
