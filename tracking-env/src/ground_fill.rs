@@ -1,18 +1,33 @@
-//! [`GroundFill`]: the ground of a frame painted one colour, found from the depth image.
+//! [`GroundFill`]: the ground of a frame painted one colour or turned grey, found from the
+//! depth image.
 //!
 //! A pixel is ground when the point its depth puts in the world lies lower than
 //! [`GroundFill::min_height`] above the ground plane, with the camera placed by the
 //! attitude and altitude estimates (as the [`crate::DepthGuard`] does). What stands on the
 //! ground (people, trunks, posts, boxes) and the sky keep their colours. The paper's network
 //! reads RGB only; with a fill the ground's texture (grass, tiles of any colour) no longer
-//! reaches it, and its colours cannot be taken for a person's clothes.
+//! reaches it, and its colours cannot be taken for a person's clothes. With
+//! [`GroundPaint::Luminance`] the ground keeps its brightness (its texture still moves
+//! under the vehicle) and loses only its hue.
 
 use cam_render::{CameraModel, CameraPose, Frame};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 
-/// Paints the ground of the frames a network reads with one colour.
+/// How [`GroundFill`] paints a ground pixel.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GroundPaint {
+    /// One colour, [`GroundFill::colour`], for every ground pixel.
+    #[default]
+    Flat,
+    /// The pixel's own luma (ITU-R BT.601 weights) in all three channels: the ground's
+    /// texture and shading stay, its colours go.
+    Luminance,
+}
+
+/// Paints the ground of the frames a network reads with one colour, or turns it grey.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct GroundFill {
@@ -23,8 +38,10 @@ pub struct GroundFill {
     /// Beyond this horizontal distance the height allowed grows in proportion (a small
     /// attitude error moves far ground points further up or down), m.
     pub near_range: f32,
-    /// The colour the ground gets (sRGB).
+    /// The colour the ground gets with [`GroundPaint::Flat`] (sRGB).
     pub colour: [u8; 3],
+    /// How a ground pixel is painted.
+    pub paint: GroundPaint,
 }
 
 impl Default for GroundFill {
@@ -33,6 +50,7 @@ impl Default for GroundFill {
             min_height: 0.3,
             near_range: 6.0,
             colour: [128, 128, 128],
+            paint: GroundPaint::Flat,
         }
     }
 }
@@ -81,10 +99,20 @@ impl GroundFill {
                 let ground = p.z < self.min_height
                     || p.z < self.min_height * (p.x.hypot(p.y) / self.near_range).max(1.0);
                 if ground {
-                    let k = 3 * (y * w + x);
-                    out[k..k + 3].copy_from_slice(&self.colour);
+                    let px = &mut out[3 * (y * w + x)..3 * (y * w + x) + 3];
+                    match self.paint {
+                        GroundPaint::Flat => px.copy_from_slice(&self.colour),
+                        GroundPaint::Luminance => px.fill(luma(px)),
+                    }
                 }
             }
         }
     }
+}
+
+/// BT.601 luma of an sRGB pixel, in integer arithmetic (weights 77, 150, 29 of 256).
+fn luma(px: &[u8]) -> u8 {
+    let y = 77 * u32::from(px[0]) + 150 * u32::from(px[1]) + 29 * u32::from(px[2]);
+    // At most 255 * 256 + 128 before the shift: the result fits a byte.
+    ((y + 128) >> 8) as u8
 }

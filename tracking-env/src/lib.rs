@@ -38,7 +38,7 @@ pub use env::{EndReason, Observation, Step, StepInfo, TrackingEnv};
 pub use episode::{EpisodeMetrics, Summary, run_episode};
 pub use error::{Error, Result};
 pub use frame_stack::FrameStack;
-pub use ground_fill::GroundFill;
+pub use ground_fill::{GroundFill, GroundPaint};
 pub use guard::{DepthGuard, Guarded};
 pub use lighting::{EpisodeLight, Lighting};
 pub use oracle::Oracle;

@@ -1,4 +1,5 @@
-//! [`GroundFill`]: the ground of the network's frames painted one colour, keyed on depth.
+//! [`GroundFill`]: the ground of the network's frames painted one colour or turned grey,
+//! keyed on depth.
 
 use ppo_aux::VecEnv;
 use proptest::prelude::*;
@@ -77,6 +78,62 @@ fn the_ground_is_painted_and_the_person_is_not() {
     }
 }
 
+/// BT.601 luma, in floating point: the integer version in the crate must round to it.
+fn luma(px: &[u8]) -> f32 {
+    0.299 * f32::from(px[0]) + 0.587 * f32::from(px[1]) + 0.114 * f32::from(px[2])
+}
+
+#[test]
+fn the_luminance_paint_greys_exactly_the_pixels_the_flat_paint_paints() {
+    let sc = Scenario::load("realistic-tiles", None).unwrap();
+    let mut env = TrackingEnv::new(sc).unwrap();
+    let grey = FrameStack {
+        ground: Some(GroundFill {
+            paint: GroundPaint::Luminance,
+            ..GroundFill::default()
+        }),
+        ..FrameStack::PAPER
+    };
+    // A colour no rendered pixel has marks what the flat paint paints.
+    let marker = FrameStack {
+        ground: Some(GroundFill {
+            colour: [1, 254, 3],
+            ..GroundFill::default()
+        }),
+        ..FrameStack::PAPER
+    };
+    for seed in 0..3 {
+        env.reset(seed).unwrap();
+        for _ in 0..5 {
+            env.step(&[0.3, 0.0]).unwrap();
+        }
+        let f = env.frame().clone();
+        let (flat, lum) = (newest(&env, marker), newest(&env, grey));
+        let mut painted = 0;
+        for k in 0..f.depth.len() {
+            let (orig, px) = (&f.rgb[3 * k..3 * k + 3], &lum[3 * k..3 * k + 3]);
+            if flat[3 * k..3 * k + 3] == [1, 254, 3] {
+                painted += 1;
+                assert!(
+                    px[0] == px[1] && px[1] == px[2],
+                    "seed {seed}: {px:?} is grey"
+                );
+                let want = luma(orig);
+                assert!(
+                    (f32::from(px[0]) - want).abs() <= 1.0,
+                    "seed {seed}: {orig:?} -> {px:?}, luma {want}"
+                );
+            } else {
+                assert_eq!(px, orig, "seed {seed}: a pixel off the ground is kept");
+            }
+        }
+        assert!(
+            painted > 1000,
+            "seed {seed}: the ground is in view ({painted} px)"
+        );
+    }
+}
+
 #[test]
 fn the_vectorised_env_writes_the_filled_stack() {
     let sc = Scenario {
@@ -151,6 +208,11 @@ fn a_fill_reads_from_toml_and_old_stacks_have_none() {
     assert_eq!(old, FrameStack::PAPER);
     assert!(toml::from_str::<FrameStack>("ground = { colour = [1, 2] }").is_err());
     assert!(toml::from_str::<FrameStack>("ground = { min_heigth = 0.5 }").is_err());
+    assert_eq!(s.ground.unwrap().paint, GroundPaint::Flat);
+    let l: FrameStack = toml::from_str(r#"ground = { paint = "luminance" }"#).unwrap();
+    assert_eq!(l.ground.unwrap().paint, GroundPaint::Luminance);
+    let e = toml::from_str::<FrameStack>(r#"ground = { paint = "sepia" }"#).unwrap_err();
+    assert!(e.to_string().contains("luminance"), "{e}");
 }
 
 proptest! {
