@@ -18,7 +18,7 @@ use anyhow::{Context, bail};
 use rl_policy::{Actor, FastNet, Sampling, obs_to_tensor};
 use tracking_baselines::learned::{self, CommandScales};
 use tracking_bench::eval::Split;
-use tracking_env::{FrameStack, Scenario, TrackingEnv};
+use tracking_env::{Scenario, TrackingEnv};
 
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -39,8 +39,8 @@ fn main() -> anyhow::Result<()> {
         CommandScales::from_sidecar(&sidecar)?,
         CommandScales::of(&sc),
     );
-    if stack != FrameStack::PAPER {
-        bail!("this probe reads three-frame models");
+    if stack.frames() != 3 {
+        bail!("this probe reads three-frame models (a ground fill is fine)");
     }
     let mut env = TrackingEnv::new(sc)?;
     let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
@@ -53,7 +53,8 @@ fn main() -> anyhow::Result<()> {
             let obs = env.observation();
             let len = 3 * obs.first.rgb.len();
             scratch.resize(len, 0);
-            obs.write_rgb_stacked(stack, &mut scratch);
+            // The frames as the model reads them (its ground painted, if it was trained so).
+            stack.write_rgb(&env.sensors(), &mut scratch);
             let t = obs_to_tensor(&scratch, 1, net.input_shape(), net.device())?;
             let acted = net.act(&t, Sampling::Deterministic, &mut rng)?;
             let z: Vec<f32> = acted
