@@ -219,7 +219,8 @@ proptest! {
     #![proptest_config(ProptestConfig::with_cases(16))]
 
     /// Whatever the episode and the light, a pixel is either kept or painted the fill's
-    /// colour, the sky is never painted, and a higher threshold paints at least as much.
+    /// colour, the sky is never painted, a higher threshold paints at least as much, and
+    /// the luma paint greys the same pixels to their own luma.
     #[test]
     fn pixels_are_kept_or_painted_and_the_threshold_is_monotone(
         seed in 0u64..10_000,
@@ -242,6 +243,10 @@ proptest! {
             ..FrameStack::PAPER
         });
         let (lo, hi) = (at(h), at(h + 0.5));
+        let grey = newest(&env, FrameStack {
+            ground: Some(GroundFill { min_height: h, paint: GroundPaint::Luminance, ..GroundFill::default() }),
+            ..FrameStack::PAPER
+        });
         for k in 0..f.depth.len() {
             let orig = &f.rgb[3 * k..3 * k + 3];
             for out in [&lo, &hi] {
@@ -253,6 +258,14 @@ proptest! {
             }
             if lo[3 * k..3 * k + 3] == colour && orig != colour {
                 prop_assert_eq!(&hi[3 * k..3 * k + 3], &colour[..]);
+            }
+            // The luma paint greys the pixels the flat paint paints, and only those.
+            let g = &grey[3 * k..3 * k + 3];
+            if lo[3 * k..3 * k + 3] == colour && orig != colour {
+                prop_assert!(g[0] == g[1] && g[1] == g[2]);
+                prop_assert!((f32::from(g[0]) - luma(orig)).abs() <= 1.0);
+            } else if orig != colour {
+                prop_assert_eq!(g, orig);
             }
         }
     }
