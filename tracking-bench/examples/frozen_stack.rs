@@ -72,7 +72,11 @@ fn main() -> anyhow::Result<()> {
         let get = |k: &str| ends.get(k).copied().unwrap_or(0);
         println!(
             "{} | {} of {n} | {} | {} | {} | {} | {}",
-            if frozen { "newest frame x3" } else { "as trained" },
+            if frozen {
+                "newest frame x3"
+            } else {
+                "as trained"
+            },
             get("success"),
             get("OutOfView"),
             get("Distance"),
