@@ -287,6 +287,43 @@ pub struct SettingResult {
     pub curve: Vec<CurvePoint>,
     /// Training episode length per iteration (mean over seeds, min, max) with env steps.
     pub training: Vec<(f64, (f64, f64, f64))>,
+    /// Each finished seed's run read against [`MASTERY_COMPLETION`], in seed order.
+    pub readings: Vec<SeedReading>,
+}
+
+/// The validation completion rate at which a checkpoint counts as mastered (the training
+/// chapter's time-to-mastery definition).
+pub const MASTERY_COMPLETION: f64 = 0.8;
+
+/// One seed's evaluations read as the paper's Fig. 5 claims are: when it first masters the
+/// task and how often it falls back below mastery afterwards.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SeedReading {
+    /// The seed.
+    pub seed: u64,
+    /// The first checkpoint at or above [`MASTERY_COMPLETION`], if any.
+    pub first_mastery: Option<usize>,
+    /// Checkpoints after the first mastery that score below [`MASTERY_COMPLETION`].
+    pub drops: usize,
+    /// Completion rate at the budget's last checkpoint.
+    pub final_completion: f64,
+}
+
+impl SeedReading {
+    /// Reads one run's evaluations, those at or before `iterations`.
+    fn of(seed: u64, rows: &[EvalRow], iterations: usize) -> Self {
+        let mut rows: Vec<&EvalRow> = rows.iter().filter(|r| r.iteration <= iterations).collect();
+        rows.sort_by_key(|r| r.iteration);
+        let mastered = |r: &EvalRow| r.summary.completion >= MASTERY_COMPLETION;
+        let first = rows.iter().position(|r| mastered(r));
+        let drops = first.map_or(0, |i| rows[i + 1..].iter().filter(|r| !mastered(r)).count());
+        SeedReading {
+            seed,
+            first_mastery: first.map(|i| rows[i].iteration),
+            drops,
+            final_completion: rows.last().map_or(0.0, |r| r.summary.completion),
+        }
+    }
 }
 
 impl SettingResult {
@@ -336,15 +373,23 @@ pub fn read_results(
         let mut metrics: Vec<Vec<IterationMetrics>> = Vec::new();
         let mut kept = Vec::new();
         let mut unfinished = Vec::new();
+        let mut readings = Vec::new();
         for &seed in &seeds {
             let d = log_dir(logs, s.name, seed);
-            let rows = read_csv(&d.join("eval.csv"))?;
+            let csv_path = d.join("eval.csv");
+            if !csv_path.exists() {
+                // A run still training: its first checkpoint has not been scored yet.
+                unfinished.push((seed, 0));
+                continue;
+            }
+            let rows = read_csv(&csv_path)?;
             if !rows.iter().any(|r| r.iteration == iterations) {
                 let reached = rows.iter().map(|r| r.iteration).max().unwrap_or(0);
                 unfinished.push((seed, reached));
                 continue;
             }
             kept.push(seed);
+            readings.push(SeedReading::of(seed, &rows, iterations));
             evals.push(rows);
             metrics
                 .push(ppo_aux::metrics::read_jsonl(&d.join("metrics.jsonl")).unwrap_or_default());
@@ -398,6 +443,7 @@ pub fn read_results(
             unfinished,
             curve,
             training,
+            readings,
         });
     }
     Ok(out)
@@ -438,6 +484,27 @@ pub fn markdown(results: &[SettingResult]) -> String {
             b.iteration,
             fmt3(b.completion, true),
         ));
+    }
+    if results.iter().any(|r| !r.readings.is_empty()) {
+        s.push_str(&format!(
+            "\nPer seed (mastery: a checkpoint at >= {:.0}% completion; a drop: a later checkpoint below it):\n\n| setting | seed | first mastery (iteration) | drops after it | final completion |\n|---|---|---|---|---|\n",
+            MASTERY_COMPLETION * 100.0
+        ));
+        for r in results {
+            for x in &r.readings {
+                let first = x
+                    .first_mastery
+                    .map_or("none".to_string(), |i| i.to_string());
+                s.push_str(&format!(
+                    "| {} | {} | {} | {} | {:.0}% |\n",
+                    r.name,
+                    x.seed,
+                    first,
+                    x.drops,
+                    x.final_completion * 100.0
+                ));
+            }
+        }
     }
     let pending: Vec<String> = results
         .iter()
@@ -688,12 +755,17 @@ mod tests {
     }
 
     fn write_eval(logs: &Path, setting: &str, seed: u64, steps: &[(usize, f64)]) {
+        let rows: Vec<(usize, f64, f64)> = steps.iter().map(|&(i, m)| (i, m, 0.0)).collect();
+        write_eval_completion(logs, setting, seed, &rows);
+    }
+
+    fn write_eval_completion(logs: &Path, setting: &str, seed: u64, rows: &[(usize, f64, f64)]) {
         let d = log_dir(logs, setting, seed);
         std::fs::create_dir_all(&d).expect("log dir");
         let mut text = format!("{}\n", crate::eval::CSV_HEADER);
-        for &(it, mean) in steps {
+        for &(it, mean, done) in rows {
             text.push_str(&format!(
-                "c{it}.safetensors,{it},{},{}.0,eval-25m,validation,11000,20,0.0000,0.0000,0.1611,{mean:.2},1.00,1.0,0,20,0,0,0\n",
+                "c{it}.safetensors,{it},{},{}.0,eval-25m,validation,11000,20,{done:.4},0.0000,0.1611,{mean:.2},1.00,1.0,0,20,0,0,0\n",
                 it * 4096,
                 it * 60
             ));
@@ -710,6 +782,7 @@ mod tests {
         write_eval(&logs, "hier-seg", 1, &[(5, 50.0), (10, 150.0)]);
         write_eval(&logs, "hier-seg", 2, &[(5, 60.0), (10, 170.0)]);
         write_eval(&logs, "hier-dep", 1, &[(5, 5000.0)]);
+        std::fs::create_dir_all(log_dir(&logs, "hier-none", 3)).expect("empty run dir");
         let r = read_results(&logs, &settings(), 10).expect("read");
         let both = r.iter().find(|x| x.name == "hier-both").expect("hier-both");
         assert_eq!(both.seeds, vec![1]);
@@ -725,10 +798,56 @@ mod tests {
         assert!(!md.contains("| hier-dep |"), "{md}");
         assert!(
             md.contains(
-                "Unfinished runs, left out: hier-both s2 (iteration 5), hier-dep s1 (iteration 5)."
+                "Unfinished runs, left out: hier-both s2 (iteration 5), hier-dep s1 (iteration 5), hier-none s3 (iteration 0)."
             ),
             "{md}"
         );
+        let _ = std::fs::remove_dir_all(&logs);
+    }
+
+    #[test]
+    fn mastery_and_drops_are_read_per_seed() {
+        let logs = std::env::temp_dir().join(format!("ablate-mastery-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&logs);
+        let c = |it, done| (it, 100.0, done);
+        // Masters at 10 (exactly 80%), drops at 15 and 25, ends mastered; the checkpoint
+        // past the budget is not read.
+        write_eval_completion(
+            &logs,
+            "hier-both",
+            1,
+            &[
+                c(5, 0.5),
+                c(10, 0.8),
+                c(15, 0.1),
+                c(20, 1.0),
+                c(25, 0.75),
+                c(30, 0.0),
+            ],
+        );
+        write_eval_completion(&logs, "hier-both", 3, &[c(5, 0.0), c(25, 0.2), c(10, 0.0)]);
+        let r = read_results(&logs, &settings(), 25).expect("read");
+        let both = r.iter().find(|x| x.name == "hier-both").expect("hier-both");
+        assert_eq!(
+            both.readings,
+            vec![
+                SeedReading {
+                    seed: 1,
+                    first_mastery: Some(10),
+                    drops: 2,
+                    final_completion: 0.75
+                },
+                SeedReading {
+                    seed: 3,
+                    first_mastery: None,
+                    drops: 0,
+                    final_completion: 0.2
+                },
+            ]
+        );
+        let md = markdown(&r);
+        assert!(md.contains("| hier-both | 1 | 10 | 2 | 75% |"), "{md}");
+        assert!(md.contains("| hier-both | 3 | none | 0 | 20% |"), "{md}");
         let _ = std::fs::remove_dir_all(&logs);
     }
 
